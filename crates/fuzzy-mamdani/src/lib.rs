@@ -1,0 +1,2 @@
+//! fuzzy-mamdani (in progress)
+#![deny(missing_docs)]

@@ -1,0 +1,2 @@
+//! Procedural planetary scenes (work in progress: see issue 4).
+#![deny(missing_docs)]

@@ -1,0 +1,11 @@
+//! The pmslam facade (work in progress: see issue 7).
+//!
+//! Re-exports the leaf crates under short names.
+#![deny(missing_docs)]
+
+pub use fuzzy_mamdani as fuzzy;
+pub use pmslam_depth as depth;
+pub use pmslam_ekf as ekf;
+pub use pmslam_features as features;
+pub use pmslam_reconf as reconf;
+pub use pmslam_sim as sim;
