@@ -1,1 +1,6 @@
+//! Project chores: `cargo xtask <command>`.
+
+mod features;
+mod render;
+
 fn main() {}

@@ -9,3 +9,5 @@ pub use pmslam_ekf as ekf;
 pub use pmslam_features as features;
 pub use pmslam_reconf as reconf;
 pub use pmslam_sim as sim;
+
+pub mod dataset;

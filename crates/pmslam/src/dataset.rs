@@ -1,0 +1,1 @@
+//! Dataset folders on disk (work in progress: see issue 4).

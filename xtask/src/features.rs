@@ -1,0 +1,1 @@
+//! `cargo xtask features` (work in progress: see issue 5).

@@ -1,0 +1,1 @@
+//! `cargo xtask render` (work in progress: see issue 4).
