@@ -1,0 +1,3 @@
+//! The geometry of Direct Depth, and why Eq. (3) is implemented as it is (documentation only).
+//!
+//! Draft; completed below.

@@ -1,0 +1,52 @@
+//! The crate's one error type.
+
+/// Everything that can go wrong in `pmslam-depth`: a camera parameter out of range, or a pixel,
+/// point or covariance that the geometry cannot use.
+///
+/// Messages are lower case and name the offending key or input and its value, e.g.
+/// `camera.hfov_deg: must be in (0, 180), found 190`.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DepthError {
+    /// A `[camera]` parameter is out of its range (or not finite).
+    #[error("{key}: {requirement}, found {found}")]
+    InvalidCameraParam {
+        /// The key path, e.g. `camera.hfov_deg`.
+        key: &'static str,
+        /// What the value must satisfy, e.g. `must be in (0, 180)`.
+        requirement: &'static str,
+        /// The value that was given.
+        found: f64,
+    },
+    /// A pixel coordinate is NaN or infinite.
+    #[error("pixel ({u}, {v}): coordinates must be finite")]
+    NonFinitePixel {
+        /// Column.
+        u: f64,
+        /// Row.
+        v: f64,
+    },
+    /// The pixel's ray is at or above the horizon (or so close to it that the ground point is
+    /// not representable): it never meets the ground plane.
+    #[error("pixel ({u}, {v}): at or above the horizon, its ray never meets the ground")]
+    AboveHorizon {
+        /// Column.
+        u: f64,
+        /// Row.
+        v: f64,
+    },
+    /// A pixel-noise covariance is not a finite, symmetric, positive semi-definite 2x2 matrix.
+    #[error("pixel covariance: {requirement}, found [[{uu}, {uv}], [{vu}, {vv}]]")]
+    InvalidPixelCovariance {
+        /// What the matrix must satisfy.
+        requirement: &'static str,
+        /// Variance of the column, px².
+        uu: f64,
+        /// Upper off-diagonal, px².
+        uv: f64,
+        /// Lower off-diagonal, px².
+        vu: f64,
+        /// Variance of the row, px².
+        vv: f64,
+    },
+}
