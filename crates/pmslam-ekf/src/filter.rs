@@ -1,0 +1,730 @@
+//! The EKF-SLAM filter.
+
+use crate::config::EkfConfig;
+use crate::lowrank;
+use crate::model::{self, Odometry, Pose2, wrap_angle};
+use crate::EkfError;
+use nalgebra::{DMatrix, DMatrixView, Matrix2, Matrix3, Vector2};
+use std::collections::HashMap;
+
+/// Number of pose entries at the head of the state: x, y, heading.
+pub const POSE_DIM: usize = 3;
+/// Number of state entries per landmark: x, y in the world.
+pub const LANDMARK_DIM: usize = 2;
+/// Degrees of freedom of one measurement (and of its NIS).
+pub const MEASUREMENT_DOF: usize = 2;
+/// Relative asymmetry tolerated in an input covariance (rounding of `J Σ Jᵀ` products is a few
+/// ulps); within it the input is symmetrised, beyond it rejected.
+const INPUT_SYMMETRY_TOLERANCE: f64 = 1e-9;
+/// Relative negative eigenvalue tolerated in an input state covariance (PSD up to rounding).
+const INPUT_PSD_TOLERANCE: f64 = 1e-12;
+/// Smallest capacity (in state entries) of the covariance buffer.
+const MIN_CAPACITY: usize = 32;
+/// Leading dimensions that are multiples of this are padded: a power-of-two column stride maps
+/// every column start onto the same cache sets and makes the tiled passes thrash.
+const CACHE_ALIAS_STRIDE: usize = 64;
+const CAPACITY_PAD: usize = 8;
+
+/// One measured landmark: its point in the rover frame and the point's covariance, as delivered
+/// by Direct Depth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// The tracker's stable id of the landmark.
+    pub id: u64,
+    /// The measured point in the rover frame (x forward, y left), metres.
+    pub p_landmark_in_rover: [f64; 2],
+    /// The point's covariance in the rover frame (m²), symmetric positive definite.
+    pub covariance: [[f64; 2]; 2],
+}
+
+/// What happened to one measurement of a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeasurementStatus {
+    /// Passed the gate and updated the state.
+    Accepted,
+    /// Failed the gate (its NIS is reported); the state ignored it.
+    Rejected,
+    /// Its landmark is not in the map ([`Ekf::step`] then augments it).
+    Unknown,
+}
+
+/// One measurement's outcome, in the order the frame listed them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasurementOutcome {
+    /// The landmark's id.
+    pub id: u64,
+    /// Accepted, rejected or unknown.
+    pub status: MeasurementStatus,
+    /// The normalised innovation squared `νᵀ S⁻¹ ν` (2 dof), for accepted and rejected ones.
+    /// Innovations are sequential (each against the state updated by the accepted ones before
+    /// it), so for a consistent filter they are independent χ²(2).
+    pub nis: Option<f64>,
+}
+
+/// Position uncertainty taken from the 2x2 position block of the covariance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionStd {
+    /// `sqrt(σ²_x + σ²_y)`, the root of the block's trace (metres): the RMS position error the
+    /// filter expects. The default "error" signal for the fuzzy system.
+    pub sqrt_trace_m: f64,
+    /// `sqrt(λ_max)`, the one-sigma length of the error ellipse's major axis (metres):
+    /// the worst direction, between `sqrt_trace_m / √2` and `sqrt_trace_m`.
+    pub major_axis_m: f64,
+}
+
+/// Everything one frame did, and the signals a fuzzy system may use as its error input.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameReport {
+    /// The frame's index (1 for the first `update_frame`/`step`).
+    pub frame: u64,
+    /// One outcome per input measurement, in input order.
+    pub outcomes: Vec<MeasurementOutcome>,
+    /// Measurements that updated the state.
+    pub accepted: usize,
+    /// Measurements the Mahalanobis gate rejected.
+    pub rejected: usize,
+    /// Measurements of landmarks not in the map.
+    pub unknown: usize,
+    /// Landmarks added to the map ([`Ekf::step`] only).
+    pub augmented: usize,
+    /// Ids removed by the prune policy ([`Ekf::step`] only).
+    pub pruned: Vec<u64>,
+    /// Sum of the NIS of the accepted and rejected measurements.
+    pub nis_sum: f64,
+    /// Number of terms in `nis_sum` (accepted + rejected).
+    pub nis_count: usize,
+    /// Position uncertainty after the frame.
+    pub position_std: PositionStd,
+}
+
+impl FrameReport {
+    /// Mean NIS of the frame; ≈ 2 (the dof) for a consistent filter. `None` without measurements
+    /// of known landmarks.
+    pub fn nis_mean(&self) -> Option<f64> {
+        (self.nis_count > 0).then(|| self.nis_sum / self.nis_count as f64)
+    }
+
+    /// Mean NIS divided by its dof: ≈ 1 for a consistent filter, > 1 when the filter is
+    /// over-confident (the "error" signal independent of units).
+    pub fn nis_normalised(&self) -> Option<f64> {
+        self.nis_mean().map(|m| m / MEASUREMENT_DOF as f64)
+    }
+}
+
+/// A measurement that passed input validation: `r` exactly symmetric and positive definite.
+#[derive(Debug, Clone, Copy)]
+struct CheckedMeasurement {
+    id: u64,
+    z: Vector2<f64>,
+    r: Matrix2<f64>,
+}
+
+fn check_measurement(m: &Measurement) -> Result<CheckedMeasurement, EkfError> {
+    let id = m.id;
+    const POINT_FIELDS: [&str; 2] = ["p_landmark_in_rover[0]", "p_landmark_in_rover[1]"];
+    const COV_FIELDS: [[&str; 2]; 2] = [["covariance[0][0]", "covariance[0][1]"], ["covariance[1][0]", "covariance[1][1]"]];
+    for (field, &value) in POINT_FIELDS.iter().zip(&m.p_landmark_in_rover) {
+        if !value.is_finite() {
+            return Err(EkfError::NonFiniteMeasurement { id, field, value });
+        }
+    }
+    for (names, row) in COV_FIELDS.iter().zip(&m.covariance) {
+        for (field, &value) in names.iter().zip(row) {
+            if !value.is_finite() {
+                return Err(EkfError::NonFiniteMeasurement { id, field, value });
+            }
+        }
+    }
+    let [[a, b], [c, d]] = m.covariance;
+    let scale = a.abs() + d.abs();
+    if (b - c).abs() > INPUT_SYMMETRY_TOLERANCE * scale {
+        return Err(EkfError::MeasurementCovarianceNotPositiveDefinite {
+            id,
+            reason: format!("covariance[0][1] = {b} differs from covariance[1][0] = {c}"),
+        });
+    }
+    let off = 0.5 * (b + c);
+    let det = a * d - off * off;
+    if !(a > 0.0 && det > 0.0) {
+        return Err(EkfError::MeasurementCovarianceNotPositiveDefinite {
+            id,
+            reason: format!("covariance[0][0] = {a}, determinant = {det}"),
+        });
+    }
+    Ok(CheckedMeasurement {
+        id,
+        z: Vector2::new(m.p_landmark_in_rover[0], m.p_landmark_in_rover[1]),
+        r: Matrix2::new(a, off, off, d),
+    })
+}
+
+fn check_odometry(odometry: Odometry) -> Result<(), EkfError> {
+    for (field, value) in [("forward_m", odometry.forward_m), ("left_m", odometry.left_m), ("turn_rad", odometry.turn_rad)] {
+        if !value.is_finite() {
+            return Err(EkfError::NonFiniteOdometry { field, value });
+        }
+    }
+    Ok(())
+}
+
+/// EKF-SLAM for a planar rover with 2-D ground landmarks.
+///
+/// The state is `[x, y, heading, l₁x, l₁y, l₂x, l₂y, …]` in the world frame; landmark `k` of
+/// [`Ekf::landmark_ids`] occupies entries `3 + 2k` and `4 + 2k`. The covariance lives in a
+/// buffer with spare capacity so that augmenting is O(n), and it is exactly symmetric after
+/// every call.
+///
+/// Cost per call, with n the state size: [`Ekf::predict`] O(n); [`Ekf::augment`] O(n)
+/// (amortised); [`Ekf::update_frame`] with m known measurements O(n·m²) for the small
+/// algebra plus one pass over the upper triangle of the covariance with a rank-2m update
+/// (≈ 2·m·n² flops) and one mirror pass; [`Ekf::prune`] O(n²) when it removes something.
+#[derive(Debug, Clone)]
+pub struct Ekf {
+    config: EkfConfig,
+    mean: Vec<f64>,
+    /// Capacity × capacity; the active block is `mean.len()` square.
+    cov: DMatrix<f64>,
+    ids: Vec<u64>,
+    slot_of: HashMap<u64, usize>,
+    last_seen: Vec<u64>,
+    frame: u64,
+    rejected_total: u64,
+}
+
+impl Ekf {
+    /// A filter with an empty map, the rover at `world_from_rover` with the 3x3 pose
+    /// covariance `pose_covariance` (rows/columns x, y, heading; symmetric PSD, zero allowed).
+    pub fn new(config: EkfConfig, world_from_rover: Pose2, pose_covariance: [[f64; 3]; 3]) -> Result<Self, EkfError> {
+        let mean = [world_from_rover.x_m, world_from_rover.y_m, world_from_rover.heading_rad];
+        let cov = DMatrix::from_fn(POSE_DIM, POSE_DIM, |i, j| pose_covariance[i][j]);
+        Self::from_state(config, &mean, &cov, &[])
+    }
+
+    /// A filter from a full state: `mean` of length `3 + 2·landmark_ids.len()`, `covariance`
+    /// square of the same size (finite, symmetric to 1e-9 relative, PSD to 1e-12 relative),
+    /// distinct ids. All landmarks count as seen at frame 0. The PSD check is an O(n³)
+    /// eigen-decomposition: meant for checkpoints and tests, not per frame.
+    pub fn from_state(
+        config: EkfConfig,
+        mean: &[f64],
+        covariance: &DMatrix<f64>,
+        landmark_ids: &[u64],
+    ) -> Result<Self, EkfError> {
+        config.validate()?;
+        let n = POSE_DIM + LANDMARK_DIM * landmark_ids.len();
+        if mean.len() != n || covariance.shape() != (n, n) {
+            return Err(EkfError::InvalidState(format!(
+                "{} landmark ids need a mean of length {n} and an {n}x{n} covariance, found {} and {}x{}",
+                landmark_ids.len(),
+                mean.len(),
+                covariance.nrows(),
+                covariance.ncols()
+            )));
+        }
+        if let Some(i) = mean.iter().position(|v| !v.is_finite()) {
+            return Err(EkfError::InvalidState(format!("mean[{i}] is not finite: {}", mean[i])));
+        }
+        if let Some(k) = covariance.iter().position(|v| !v.is_finite()) {
+            return Err(EkfError::InvalidState(format!("covariance[{}][{}] is not finite", k % n, k / n)));
+        }
+        let scale = covariance.diagonal().iter().map(|v| v.abs()).sum::<f64>().max(f64::MIN_POSITIVE);
+        for j in 0..n {
+            for i in 0..j {
+                if (covariance[(i, j)] - covariance[(j, i)]).abs() > INPUT_SYMMETRY_TOLERANCE * scale {
+                    return Err(EkfError::InvalidState(format!("covariance is not symmetric at [{i}][{j}]")));
+                }
+            }
+        }
+        let symmetric = (covariance + covariance.transpose()) * 0.5;
+        let min_eigenvalue = symmetric.clone().symmetric_eigenvalues().min();
+        if min_eigenvalue < -INPUT_PSD_TOLERANCE * scale {
+            return Err(EkfError::InvalidState(format!(
+                "covariance is not positive semi-definite: smallest eigenvalue {min_eigenvalue}"
+            )));
+        }
+        let mut slot_of = HashMap::with_capacity(landmark_ids.len());
+        for (slot, &id) in landmark_ids.iter().enumerate() {
+            if slot_of.insert(id, slot).is_some() {
+                return Err(EkfError::DuplicateLandmark { id });
+            }
+        }
+        let mut mean = mean.to_vec();
+        mean[2] = wrap_angle(mean[2]);
+        Ok(Self {
+            config,
+            mean,
+            cov: symmetric,
+            ids: landmark_ids.to_vec(),
+            slot_of,
+            last_seen: vec![0; landmark_ids.len()],
+            frame: 0,
+            rejected_total: 0,
+        })
+    }
+
+    /// The configuration the filter runs with.
+    pub fn config(&self) -> &EkfConfig {
+        &self.config
+    }
+
+    /// The estimated rover pose.
+    pub fn world_from_rover(&self) -> Pose2 {
+        Pose2::new(self.mean[0], self.mean[1], self.mean[2])
+    }
+
+    /// The pose block of the covariance (x, y, heading).
+    pub fn pose_covariance(&self) -> Matrix3<f64> {
+        self.cov.fixed_view::<3, 3>(0, 0).into_owned()
+    }
+
+    /// Number of state entries, `3 + 2·landmark_count()`.
+    pub fn state_dim(&self) -> usize {
+        self.mean.len()
+    }
+
+    /// Number of landmarks in the map.
+    pub fn landmark_count(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// The landmark ids in state order.
+    pub fn landmark_ids(&self) -> &[u64] {
+        &self.ids
+    }
+
+    /// Whether `id` is in the map.
+    pub fn contains(&self, id: u64) -> bool {
+        self.slot_of.contains_key(&id)
+    }
+
+    /// The estimated world position of landmark `id`.
+    pub fn p_landmark_in_world(&self, id: u64) -> Option<[f64; 2]> {
+        let a = self.state_index(*self.slot_of.get(&id)?);
+        Some([self.mean[a], self.mean[a + 1]])
+    }
+
+    /// The whole state mean.
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+
+    /// The whole state covariance (a view of the active block of the buffer).
+    pub fn covariance(&self) -> DMatrixView<'_, f64> {
+        let n = self.mean.len();
+        self.cov.view((0, 0), (n, n))
+    }
+
+    /// Frames processed so far by [`Ekf::update_frame`] / [`Ekf::step`].
+    pub fn frame_index(&self) -> u64 {
+        self.frame
+    }
+
+    /// Measurements rejected by the gate since the filter was built.
+    pub fn rejected_total(&self) -> u64 {
+        self.rejected_total
+    }
+
+    /// Position uncertainty from the 2x2 position block of the covariance.
+    pub fn position_std(&self) -> PositionStd {
+        let (a, b, d) = (self.cov[(0, 0)], self.cov[(0, 1)], self.cov[(1, 1)]);
+        let half_sum = 0.5 * (a + d);
+        let radius = (0.25 * (a - d) * (a - d) + b * b).sqrt();
+        PositionStd { sqrt_trace_m: (a + d).max(0.0).sqrt(), major_axis_m: (half_sum + radius).max(0.0).sqrt() }
+    }
+
+    fn state_index(&self, slot: usize) -> usize {
+        POSE_DIM + LANDMARK_DIM * slot
+    }
+
+    /// Predicts with an odometry increment (forward, left, turn in the previous rover frame),
+    /// adding the process noise of [`crate::OdometryNoise`]. O(n).
+    pub fn predict(&mut self, odometry: Odometry) -> Result<(), EkfError> {
+        check_odometry(odometry)?;
+        let pose = self.world_from_rover();
+        let (f_pose, f_odometry) = model::motion_jacobians(pose, odometry);
+        let q = f_odometry * self.config.odometry_noise.covariance(odometry) * f_odometry.transpose();
+        let next = model::motion(pose, odometry);
+        self.mean[0] = next.x_m;
+        self.mean[1] = next.y_m;
+        self.mean[2] = next.heading_rad;
+
+        let n = self.mean.len();
+        let p_pose = self.pose_covariance();
+        let p_pose_next = f_pose * p_pose * f_pose.transpose() + q;
+        for j in 0..POSE_DIM {
+            for i in 0..POSE_DIM {
+                // Average the two triangles: exact symmetry of the pose block.
+                self.cov[(i, j)] = 0.5 * (p_pose_next[(i, j)] + p_pose_next[(j, i)]);
+            }
+        }
+        // Cross blocks: P_xl ← F_x P_xl, and its mirror P_lx.
+        for j in POSE_DIM..n {
+            let column = nalgebra::Vector3::new(self.cov[(0, j)], self.cov[(1, j)], self.cov[(2, j)]);
+            let rotated = f_pose * column;
+            for i in 0..POSE_DIM {
+                self.cov[(i, j)] = rotated[i];
+                self.cov[(j, i)] = rotated[i];
+            }
+        }
+        Ok(())
+    }
+
+    /// Updates with one measurement of a landmark in the map (an unknown id is an error).
+    /// Does not advance the frame index.
+    pub fn update(&mut self, measurement: &Measurement) -> Result<MeasurementOutcome, EkfError> {
+        let checked = check_measurement(measurement)?;
+        let slot = *self.slot_of.get(&checked.id).ok_or(EkfError::UnknownLandmark { id: checked.id })?;
+        let results = self.update_sequential(&[(slot, checked)], 1.0)?;
+        self.last_seen[slot] = self.frame;
+        let (nis, accepted) = results[0];
+        Ok(MeasurementOutcome { id: checked.id, status: status_of(accepted), nis: Some(nis) })
+    }
+
+    /// Updates with all the measurements of one frame and advances the frame index.
+    ///
+    /// Measurements of landmarks not in the map are counted as unknown and skipped (see
+    /// [`Ekf::step`] to augment them). Every measurement is validated first: a bad one (or two
+    /// measurements of the same landmark) fails the whole call and leaves the filter unchanged.
+    pub fn update_frame(&mut self, measurements: &[Measurement]) -> Result<FrameReport, EkfError> {
+        self.update_frame_with_gain_scale(measurements, 1.0)
+    }
+
+    /// **Testing aid.** [`Ekf::update_frame`] with the Kalman gain scaled by `gain_scale`
+    /// (`K = gain_scale · P Hᵀ S⁻¹`; 1 is the optimal gain). The covariance is still updated with
+    /// the Joseph form for the gain actually used, so it stays the true covariance of the
+    /// (sub-optimal) estimate: this exists to show that property, not for navigation.
+    pub fn update_frame_with_gain_scale(
+        &mut self,
+        measurements: &[Measurement],
+        gain_scale: f64,
+    ) -> Result<FrameReport, EkfError> {
+        if !gain_scale.is_finite() {
+            return Err(EkfError::InvalidGainScale(gain_scale));
+        }
+        let checked = check_frame(measurements)?;
+        let frame = self.frame + 1;
+        let mut outcomes = Vec::with_capacity(checked.len());
+        let mut known = Vec::with_capacity(checked.len());
+        for m in &checked {
+            match self.slot_of.get(&m.id) {
+                Some(&slot) => known.push((slot, *m)),
+                None => outcomes.push(MeasurementOutcome { id: m.id, status: MeasurementStatus::Unknown, nis: None }),
+            }
+        }
+        let results = self.update_sequential(&known, gain_scale)?;
+        // Commit: nothing below can fail.
+        self.frame = frame;
+        let mut report = FrameReport {
+            frame,
+            outcomes: Vec::with_capacity(checked.len()),
+            accepted: 0,
+            rejected: 0,
+            unknown: outcomes.len(),
+            augmented: 0,
+            pruned: Vec::new(),
+            nis_sum: 0.0,
+            nis_count: 0,
+            position_std: self.position_std(),
+        };
+        let mut unknown_iter = outcomes.into_iter();
+        let mut known_iter = known.iter().zip(&results);
+        for m in &checked {
+            if self.slot_of.contains_key(&m.id) {
+                if let Some(((slot, _), &(nis, accepted))) = known_iter.next() {
+                    self.last_seen[*slot] = frame;
+                    report.nis_sum += nis;
+                    report.nis_count += 1;
+                    if accepted {
+                        report.accepted += 1;
+                    } else {
+                        report.rejected += 1;
+                    }
+                    report.outcomes.push(MeasurementOutcome { id: m.id, status: status_of(accepted), nis: Some(nis) });
+                }
+            } else if let Some(outcome) = unknown_iter.next() {
+                report.outcomes.push(outcome);
+            }
+        }
+        self.rejected_total += report.rejected as u64;
+        Ok(report)
+    }
+
+    /// Adds a landmark from its first measurement: `l = world_from_rover * z`, with
+    /// `P_lx = G_x P_x·` (the pose rows, so every cross-covariance) and
+    /// `P_ll = G_x P_xx G_xᵀ + G_z R G_zᵀ`. O(n) amortised.
+    pub fn augment(&mut self, measurement: &Measurement) -> Result<(), EkfError> {
+        let checked = check_measurement(measurement)?;
+        if self.slot_of.contains_key(&checked.id) {
+            return Err(EkfError::DuplicateLandmark { id: checked.id });
+        }
+        self.augment_checked(&checked);
+        Ok(())
+    }
+
+    fn augment_checked(&mut self, m: &CheckedMeasurement) {
+        let pose = self.world_from_rover();
+        let (g_pose, g_point) = model::landmark_in_world_jacobians(pose, m.z);
+        let p_world = model::landmark_in_world(pose, m.z);
+        let n = self.mean.len();
+        self.reserve(n + LANDMARK_DIM);
+        let a = n;
+        for j in 0..n {
+            let column = nalgebra::Vector3::new(self.cov[(0, j)], self.cov[(1, j)], self.cov[(2, j)]);
+            let row = g_pose * column;
+            for r in 0..LANDMARK_DIM {
+                self.cov[(a + r, j)] = row[r];
+                self.cov[(j, a + r)] = row[r];
+            }
+        }
+        let p_pose = self.pose_covariance();
+        let p_ll = g_pose * p_pose * g_pose.transpose() + g_point * m.r * g_point.transpose();
+        let off = 0.5 * (p_ll[(0, 1)] + p_ll[(1, 0)]);
+        self.cov[(a, a)] = p_ll[(0, 0)];
+        self.cov[(a + 1, a + 1)] = p_ll[(1, 1)];
+        self.cov[(a, a + 1)] = off;
+        self.cov[(a + 1, a)] = off;
+        self.mean.push(p_world.x);
+        self.mean.push(p_world.y);
+        self.slot_of.insert(m.id, self.ids.len());
+        self.ids.push(m.id);
+        self.last_seen.push(self.frame);
+    }
+
+    /// Grows the covariance buffer so that it holds `dim` entries (copying the active block).
+    fn reserve(&mut self, dim: usize) {
+        let capacity = self.cov.nrows();
+        if dim <= capacity {
+            return;
+        }
+        let mut new_capacity = dim.max(capacity + capacity / 2).max(MIN_CAPACITY);
+        if new_capacity % CACHE_ALIAS_STRIDE == 0 {
+            new_capacity += CAPACITY_PAD;
+        }
+        let n = self.mean.len();
+        let mut grown = DMatrix::zeros(new_capacity, new_capacity);
+        grown.view_mut((0, 0), (n, n)).copy_from(&self.cov.view((0, 0), (n, n)));
+        self.cov = grown;
+    }
+
+    /// Applies the prune policy at the current frame and returns the removed ids (in state
+    /// order). A no-op when the policy is off.
+    pub fn prune(&mut self) -> Vec<u64> {
+        let policy = self.config.prune;
+        let mut remove = vec![false; self.ids.len()];
+        if let Some(max_unseen) = policy.max_unseen_frames {
+            for (flag, &seen) in remove.iter_mut().zip(&self.last_seen) {
+                *flag = self.frame.saturating_sub(seen) >= max_unseen;
+            }
+        }
+        if let Some(max_landmarks) = policy.max_landmarks {
+            let mut kept: Vec<usize> = (0..self.ids.len()).filter(|&s| !remove[s]).collect();
+            if kept.len() > max_landmarks {
+                // Least recently seen first; ties by slot, i.e. the oldest in the map.
+                kept.sort_by_key(|&s| (self.last_seen[s], s));
+                for &s in &kept[..kept.len() - max_landmarks] {
+                    remove[s] = true;
+                }
+            }
+        }
+        if !remove.iter().any(|&r| r) {
+            return Vec::new();
+        }
+        let removed: Vec<u64> = self.ids.iter().zip(&remove).filter(|&(_, &r)| r).map(|(&id, _)| id).collect();
+        let keep_entries: Vec<usize> = (0..POSE_DIM)
+            .chain((0..self.ids.len()).filter(|&s| !remove[s]).flat_map(|s| {
+                let a = POSE_DIM + LANDMARK_DIM * s;
+                a..a + LANDMARK_DIM
+            }))
+            .collect();
+        // In-place forward compaction: every source (old index) is at or after its destination
+        // in column-major order, and later sources lie after earlier destinations.
+        for (new_j, &old_j) in keep_entries.iter().enumerate() {
+            for (new_i, &old_i) in keep_entries.iter().enumerate() {
+                self.cov[(new_i, new_j)] = self.cov[(old_i, old_j)];
+            }
+        }
+        for (new_i, &old_i) in keep_entries.iter().enumerate() {
+            self.mean[new_i] = self.mean[old_i];
+        }
+        self.mean.truncate(keep_entries.len());
+        let mut slot = 0;
+        let keep_slot: Vec<bool> = remove.iter().map(|r| !r).collect();
+        self.ids.retain(|_| {
+            slot += 1;
+            keep_slot[slot - 1]
+        });
+        let mut slot = 0;
+        self.last_seen.retain(|_| {
+            slot += 1;
+            keep_slot[slot - 1]
+        });
+        self.slot_of = self.ids.iter().enumerate().map(|(s, &id)| (id, s)).collect();
+        removed
+    }
+
+    /// One whole frame: predict with `odometry`, update with the measurements of known
+    /// landmarks, augment the unknown ones (in input order), then prune.
+    ///
+    /// Every input is validated before anything changes: bad odometry or a bad measurement
+    /// leaves the filter unchanged. The only error after the predict is
+    /// [`EkfError::NumericalFailure`], which cannot happen with a PSD covariance and SPD
+    /// measurement noise; the predicted state is then kept.
+    pub fn step(&mut self, odometry: Odometry, measurements: &[Measurement]) -> Result<FrameReport, EkfError> {
+        check_odometry(odometry)?;
+        let checked = check_frame(measurements)?;
+        self.predict(odometry)?;
+        let mut report = self.update_frame(measurements)?;
+        let unknown: Vec<CheckedMeasurement> =
+            checked.into_iter().filter(|m| !self.slot_of.contains_key(&m.id)).collect();
+        for m in &unknown {
+            self.augment_checked(m);
+            report.augmented += 1;
+        }
+        report.pruned = self.prune();
+        report.position_std = self.position_std();
+        Ok(report)
+    }
+
+    /// The sequential update of known measurements `(slot, measurement)`, with the covariance
+    /// update deferred to one pass at the end. Returns `(nis, accepted)` per measurement.
+    ///
+    /// # The Joseph form in O(n²)
+    ///
+    /// For measurement j with Jacobian H (non-zero only in the 3 pose columns and the 2 columns
+    /// of its landmark), `M = P Hᵀ` (n×2) is gathered from those 5 columns, `S = H M + R`
+    /// (2×2), and the gain is `K = M G` with `G = s·S⁻¹` (s = 1: the optimal gain). The Joseph
+    /// form expands, for any gain, using `H P = Mᵀ`:
+    ///
+    /// ```text
+    /// (I − KH) P (I − KH)ᵀ + K R Kᵀ = P − K Mᵀ − M Kᵀ + K (H P Hᵀ + R) Kᵀ
+    ///                               = P − K Mᵀ − M Kᵀ + K S Kᵀ
+    ///                               = P + M T Mᵀ,   T = G S Gᵀ − G − Gᵀ = (s² − 2s) S⁻¹
+    /// ```
+    ///
+    /// It is the Joseph form, not the short form `P − K H P`: the two agree only for the optimal
+    /// gain, while this one is the exact covariance of the estimate for whatever gain is used,
+    /// which is why it stays correct (symmetric, PSD) with a sub-optimal gain. No n×n matrix is
+    /// formed: the update is the rank-2 term `D Mᵀ` with `D = M T`.
+    ///
+    /// Within a frame the terms are not applied one by one: after j updates `P_j = P₀ + Σ D_q
+    /// M_qᵀ`, so the next `M = P_j Hᵀ = P₀ Hᵀ + Σ D_q (H M_q)ᵀ` costs O(n·j), and the sum is
+    /// added to `P₀` once at the end (one rank-2m pass over the upper triangle and a mirror):
+    /// the covariance is touched about once per frame instead of once per measurement. The
+    /// result equals sequential Joseph updates, each linearised at the state updated by the
+    /// measurements before it.
+    fn update_sequential(
+        &mut self,
+        known: &[(usize, CheckedMeasurement)],
+        gain_scale: f64,
+    ) -> Result<Vec<(f64, bool)>, EkfError> {
+        let n = self.mean.len();
+        let ld = self.cov.nrows();
+        let capacity = LANDMARK_DIM * known.len();
+        let mut d_cols = DMatrix::<f64>::zeros(n, capacity);
+        let mut m_cols = DMatrix::<f64>::zeros(n, capacity);
+        let mut mean = self.mean.clone();
+        let mut results = Vec::with_capacity(known.len());
+        let mut used = 0usize;
+        let p0 = self.cov.as_slice();
+        for (slot, m) in known {
+            let a = POSE_DIM + LANDMARK_DIM * slot;
+            let pose = Pose2::new(mean[0], mean[1], mean[2]);
+            let landmark = Vector2::new(mean[a], mean[a + 1]);
+            let z_hat = model::observe(pose, landmark);
+            let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
+            let columns = [0, 1, 2, a, a + 1];
+            let h = [
+                [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
+                [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
+            ];
+            let c = 2 * used;
+            // M = P₀ Hᵀ from the 5 relevant columns of P₀.
+            {
+                let cols: [&[f64]; 5] = columns.map(|k| &p0[k * ld..k * ld + n]);
+                let (m0, rest) = m_cols.as_mut_slice().split_at_mut((c + 1) * n);
+                let m0 = &mut m0[c * n..];
+                let m1 = &mut rest[..n];
+                for i in 0..n {
+                    let p = [cols[0][i], cols[1][i], cols[2][i], cols[3][i], cols[4][i]];
+                    m0[i] = h[0][0] * p[0] + h[0][1] * p[1] + h[0][2] * p[2] + h[0][3] * p[3] + h[0][4] * p[4];
+                    m1[i] = h[1][0] * p[0] + h[1][1] * p[1] + h[1][2] * p[2] + h[1][3] * p[3] + h[1][4] * p[4];
+                }
+            }
+            // Corrections from this frame's earlier updates: M += Σ_q D_q (H M_q)ᵀ.
+            for q in 0..used {
+                let mq = m_cols.columns(2 * q, 2);
+                let mut e = Matrix2::<f64>::zeros(); // e[(r, t)] = (H M_q)[r, t]
+                for r in 0..2 {
+                    for t in 0..2 {
+                        e[(r, t)] = (0..5).map(|k| h[r][k] * mq[(columns[k], t)]).sum();
+                    }
+                }
+                for r in 0..2 {
+                    for t in 0..2 {
+                        let coefficient = e[(r, t)];
+                        // M[:, r] += D_q[:, t] · (H M_q)[r, t]
+                        for i in 0..n {
+                            let v = d_cols[(i, 2 * q + t)] * coefficient;
+                            m_cols[(i, c + r)] += v;
+                        }
+                    }
+                }
+            }
+            let mut s = m.r;
+            for r in 0..2 {
+                for t in 0..2 {
+                    s[(r, t)] += (0..5).map(|k| h[r][k] * m_cols[(columns[k], c + t)]).sum::<f64>();
+                }
+            }
+            let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
+            s[(0, 1)] = off;
+            s[(1, 0)] = off;
+            let det = s[(0, 0)] * s[(1, 1)] - off * off;
+            if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
+                return Err(EkfError::NumericalFailure { id: m.id, det });
+            }
+            let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
+            let innovation = m.z - z_hat;
+            let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+            let accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
+            results.push((nis, accepted));
+            if !accepted {
+                continue;
+            }
+            let gain_times_innovation = s_inv * innovation * gain_scale; // G ν
+            let t = s_inv * (gain_scale * gain_scale - 2.0 * gain_scale);
+            for i in 0..n {
+                let (mi0, mi1) = (m_cols[(i, c)], m_cols[(i, c + 1)]);
+                mean[i] += mi0 * gain_times_innovation.x + mi1 * gain_times_innovation.y;
+                d_cols[(i, c)] = mi0 * t[(0, 0)] + mi1 * t[(1, 0)];
+                d_cols[(i, c + 1)] = mi0 * t[(0, 1)] + mi1 * t[(1, 1)];
+            }
+            mean[2] = wrap_angle(mean[2]);
+            used += 1;
+        }
+        if used > 0 {
+            let r = LANDMARK_DIM * used;
+            lowrank::add_symmetric_low_rank(&mut self.cov, n, d_cols.columns(0, r), m_cols.columns(0, r));
+        }
+        self.mean = mean;
+        Ok(results)
+    }
+}
+
+fn status_of(accepted: bool) -> MeasurementStatus {
+    if accepted { MeasurementStatus::Accepted } else { MeasurementStatus::Rejected }
+}
+
+fn check_frame(measurements: &[Measurement]) -> Result<Vec<CheckedMeasurement>, EkfError> {
+    let mut seen = std::collections::HashSet::with_capacity(measurements.len());
+    measurements
+        .iter()
+        .map(|m| {
+            let checked = check_measurement(m)?;
+            if !seen.insert(m.id) {
+                return Err(EkfError::DuplicateMeasurement { id: m.id });
+            }
+            Ok(checked)
+        })
+        .collect()
+}

@@ -1,0 +1,255 @@
+//! The rover's motion and observation models and their Jacobians.
+//!
+//! Frames (REP-103): world x east, y north; rover x forward, y left; heading is counter-clockwise
+//! from world x. A [`Pose2`] is the transform `world_from_rover`.
+
+use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2};
+use std::f64::consts::{PI, TAU};
+
+/// A planar pose, the transform `world_from_rover`: the rover's origin in the world and its
+/// heading (counter-clockwise from world x, radians).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose2 {
+    /// Rover origin, world x (east), metres.
+    pub x_m: f64,
+    /// Rover origin, world y (north), metres.
+    pub y_m: f64,
+    /// Heading, radians, counter-clockwise from world x.
+    pub heading_rad: f64,
+}
+
+impl Pose2 {
+    /// A pose from its three numbers.
+    pub const fn new(x_m: f64, y_m: f64, heading_rad: f64) -> Self {
+        Self { x_m, y_m, heading_rad }
+    }
+}
+
+/// An odometry increment, expressed in the rover frame at the start of the step: the commanded
+/// path of the paper's §3.1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Odometry {
+    /// Motion along the previous rover x (forward), metres.
+    pub forward_m: f64,
+    /// Motion along the previous rover y (left), metres.
+    pub left_m: f64,
+    /// Change of heading, radians, counter-clockwise.
+    pub turn_rad: f64,
+}
+
+impl Odometry {
+    /// An increment from its three numbers.
+    pub const fn new(forward_m: f64, left_m: f64, turn_rad: f64) -> Self {
+        Self { forward_m, left_m, turn_rad }
+    }
+}
+
+/// Wraps an angle to (−π, π]. A non-finite input gives NaN.
+pub fn wrap_angle(angle_rad: f64) -> f64 {
+    let r = angle_rad.rem_euclid(TAU);
+    if r > PI { r - TAU } else { r }
+}
+
+/// The motion model: the pose after `odometry`, `world_from_rover ∘ rover_from_next`.
+pub fn motion(world_from_rover: Pose2, odometry: Odometry) -> Pose2 {
+    let (s, c) = world_from_rover.heading_rad.sin_cos();
+    Pose2 {
+        x_m: world_from_rover.x_m + c * odometry.forward_m - s * odometry.left_m,
+        y_m: world_from_rover.y_m + s * odometry.forward_m + c * odometry.left_m,
+        heading_rad: wrap_angle(world_from_rover.heading_rad + odometry.turn_rad),
+    }
+}
+
+/// Jacobians of [`motion`]: with respect to the pose (`F_x`) and to the odometry (`F_u`), both
+/// with rows and columns ordered (x, y, heading) and (forward, left, turn).
+pub fn motion_jacobians(world_from_rover: Pose2, odometry: Odometry) -> (Matrix3<f64>, Matrix3<f64>) {
+    let (s, c) = world_from_rover.heading_rad.sin_cos();
+    let (dx, dy) = (odometry.forward_m, odometry.left_m);
+    #[rustfmt::skip]
+    let f_pose = Matrix3::new(
+        1.0, 0.0, -s * dx - c * dy,
+        0.0, 1.0,  c * dx - s * dy,
+        0.0, 0.0, 1.0,
+    );
+    #[rustfmt::skip]
+    let f_odometry = Matrix3::new(
+        c, -s, 0.0,
+        s,  c, 0.0,
+        0.0, 0.0, 1.0,
+    );
+    (f_pose, f_odometry)
+}
+
+/// The observation model: a world landmark seen from the rover, `rover_from_world * p`.
+pub fn observe(world_from_rover: Pose2, p_landmark_in_world: Vector2<f64>) -> Vector2<f64> {
+    let (s, c) = world_from_rover.heading_rad.sin_cos();
+    let dx = p_landmark_in_world.x - world_from_rover.x_m;
+    let dy = p_landmark_in_world.y - world_from_rover.y_m;
+    Vector2::new(c * dx + s * dy, -s * dx + c * dy)
+}
+
+/// Jacobians of [`observe`]: with respect to the pose (`H_x`, 2x3) and to the landmark
+/// (`H_l`, 2x2).
+pub fn observe_jacobians(
+    world_from_rover: Pose2,
+    p_landmark_in_world: Vector2<f64>,
+) -> (Matrix2x3<f64>, Matrix2<f64>) {
+    let (s, c) = world_from_rover.heading_rad.sin_cos();
+    let p_in_rover = observe(world_from_rover, p_landmark_in_world);
+    #[rustfmt::skip]
+    let h_pose = Matrix2x3::new(
+        -c, -s,  p_in_rover.y,
+         s, -c, -p_in_rover.x,
+    );
+    #[rustfmt::skip]
+    let h_landmark = Matrix2::new(
+         c, s,
+        -s, c,
+    );
+    (h_pose, h_landmark)
+}
+
+/// The inverse observation model used to augment the map: `world_from_rover * p_in_rover`.
+pub fn landmark_in_world(world_from_rover: Pose2, p_landmark_in_rover: Vector2<f64>) -> Vector2<f64> {
+    let (s, c) = world_from_rover.heading_rad.sin_cos();
+    let (u, v) = (p_landmark_in_rover.x, p_landmark_in_rover.y);
+    Vector2::new(world_from_rover.x_m + c * u - s * v, world_from_rover.y_m + s * u + c * v)
+}
+
+/// Jacobians of [`landmark_in_world`]: with respect to the pose (`G_x`, 2x3) and to the
+/// measured point (`G_z`, 2x2).
+pub fn landmark_in_world_jacobians(
+    world_from_rover: Pose2,
+    p_landmark_in_rover: Vector2<f64>,
+) -> (Matrix2x3<f64>, Matrix2<f64>) {
+    let (s, c) = world_from_rover.heading_rad.sin_cos();
+    let (u, v) = (p_landmark_in_rover.x, p_landmark_in_rover.y);
+    #[rustfmt::skip]
+    let g_pose = Matrix2x3::new(
+        1.0, 0.0, -s * u - c * v,
+        0.0, 1.0,  c * u - s * v,
+    );
+    #[rustfmt::skip]
+    let g_point = Matrix2::new(
+        c, -s,
+        s,  c,
+    );
+    (g_pose, g_point)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Central-difference step: the truncation error is O(h²) ≈ 1e-12 and the rounding error
+    /// O(ε/h) ≈ 2e-10 for these O(1) functions, so 1e-6 agreement is a safe bound.
+    const FD_STEP: f64 = 1e-6;
+    const FD_TOLERANCE: f64 = 1e-6;
+
+    fn pose_from(v: [f64; 3]) -> Pose2 {
+        Pose2::new(v[0], v[1], v[2])
+    }
+
+    fn pose_diff(a: Pose2, b: Pose2) -> [f64; 3] {
+        [a.x_m - b.x_m, a.y_m - b.y_m, wrap_angle(a.heading_rad - b.heading_rad)]
+    }
+
+    fn cases() -> Vec<([f64; 3], [f64; 3], [f64; 2])> {
+        vec![
+            ([0.0, 0.0, 0.0], [0.4, 0.0, 0.04], [3.0, 1.0]),
+            ([1.5, -2.0, 2.9], [0.3, -0.1, -0.2], [-1.0, 4.0]),
+            ([-7.0, 3.0, -1.2], [1.0, 0.5, 3.0], [0.5, -0.5]),
+        ]
+    }
+
+    #[test]
+    fn motion_jacobians_match_finite_differences() {
+        for (pose, odo, _) in cases() {
+            let (f_pose, f_odo) = motion_jacobians(pose_from(pose), Odometry::new(odo[0], odo[1], odo[2]));
+            for k in 0..3 {
+                let (mut plus, mut minus) = (pose, pose);
+                plus[k] += FD_STEP;
+                minus[k] -= FD_STEP;
+                let o = Odometry::new(odo[0], odo[1], odo[2]);
+                let d = pose_diff(motion(pose_from(plus), o), motion(pose_from(minus), o));
+                for (r, dr) in d.iter().enumerate() {
+                    assert!((dr / (2.0 * FD_STEP) - f_pose[(r, k)]).abs() < FD_TOLERANCE, "F_x[{r},{k}]");
+                }
+                let (mut plus, mut minus) = (odo, odo);
+                plus[k] += FD_STEP;
+                minus[k] -= FD_STEP;
+                let p = pose_from(pose);
+                let d = pose_diff(
+                    motion(p, Odometry::new(plus[0], plus[1], plus[2])),
+                    motion(p, Odometry::new(minus[0], minus[1], minus[2])),
+                );
+                for (r, dr) in d.iter().enumerate() {
+                    assert!((dr / (2.0 * FD_STEP) - f_odo[(r, k)]).abs() < FD_TOLERANCE, "F_u[{r},{k}]");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn observation_jacobians_match_finite_differences() {
+        for (pose, _, l) in cases() {
+            let l = Vector2::new(l[0], l[1]);
+            let (h_pose, h_l) = observe_jacobians(pose_from(pose), l);
+            for k in 0..3 {
+                let (mut plus, mut minus) = (pose, pose);
+                plus[k] += FD_STEP;
+                minus[k] -= FD_STEP;
+                let d = (observe(pose_from(plus), l) - observe(pose_from(minus), l)) / (2.0 * FD_STEP);
+                for r in 0..2 {
+                    assert!((d[r] - h_pose[(r, k)]).abs() < FD_TOLERANCE, "H_x[{r},{k}]");
+                }
+            }
+            for k in 0..2 {
+                let mut e = Vector2::zeros();
+                e[k] = FD_STEP;
+                let p = pose_from(pose);
+                let d = (observe(p, l + e) - observe(p, l - e)) / (2.0 * FD_STEP);
+                for r in 0..2 {
+                    assert!((d[r] - h_l[(r, k)]).abs() < FD_TOLERANCE, "H_l[{r},{k}]");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_observation_jacobians_match_finite_differences_and_invert_observe() {
+        for (pose, _, z) in cases() {
+            let z = Vector2::new(z[0], z[1]);
+            let p = pose_from(pose);
+            // Round trip in O(1) numbers: a few ulps.
+            assert!((observe(p, landmark_in_world(p, z)) - z).norm() < 1e-12);
+            let (g_pose, g_z) = landmark_in_world_jacobians(p, z);
+            for k in 0..3 {
+                let (mut plus, mut minus) = (pose, pose);
+                plus[k] += FD_STEP;
+                minus[k] -= FD_STEP;
+                let d = (landmark_in_world(pose_from(plus), z) - landmark_in_world(pose_from(minus), z))
+                    / (2.0 * FD_STEP);
+                for r in 0..2 {
+                    assert!((d[r] - g_pose[(r, k)]).abs() < FD_TOLERANCE, "G_x[{r},{k}]");
+                }
+            }
+            for k in 0..2 {
+                let mut e = Vector2::zeros();
+                e[k] = FD_STEP;
+                let d = (landmark_in_world(p, z + e) - landmark_in_world(p, z - e)) / (2.0 * FD_STEP);
+                for r in 0..2 {
+                    assert!((d[r] - g_z[(r, k)]).abs() < FD_TOLERANCE, "G_z[{r},{k}]");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn wrap_angle_lands_in_half_open_interval() {
+        for (input, expected) in [(PI, PI), (-PI, PI), (3.0 * PI, PI), (0.5, 0.5), (-0.5, -0.5), (TAU + 0.25, 0.25)] {
+            assert!((wrap_angle(input) - expected).abs() < 1e-12, "{input}");
+        }
+        assert!(wrap_angle(f64::NAN).is_nan());
+    }
+}
