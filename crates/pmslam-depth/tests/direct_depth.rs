@@ -401,3 +401,46 @@ fn rays_meet_the_ground_at_direct_depth_and_project_back_to_their_pixel() {
     // Only pixel 300,20 above is sky for pitch 5°: horizon row = 255.5 - f tan 5° = 171.9.
     assert!(camera.pixel_to_ground(300.0, 20.0).is_err());
 }
+
+#[test]
+fn paper_camera_round_trip_at_every_pixel() {
+    // The 1e-6 px; rounding alone is ~1e-12 px here (f = 955 px, angles to ~1e-16 rad).
+    const TOL_PX: f64 = 1e-6;
+    let camera = Camera::paper();
+    let mut max_error_px: f64 = 0.0;
+    for row in 0..512 {
+        for col in 0..512 {
+            let (u, v) = (f64::from(col), f64::from(row));
+            let ground = camera.pixel_to_ground(u, v).unwrap();
+            let [pu, pv] = camera.ground_to_pixel(&ground).unwrap();
+            max_error_px = max_error_px.max((pu - u).abs()).max((pv - v).abs());
+        }
+    }
+    println!("paper camera: max |pixel -> ground -> pixel - pixel| = {max_error_px:e} px");
+    assert!(max_error_px <= TOL_PX, "{max_error_px:e}");
+}
+
+/// tan γ' of Eq. (3) as typeset in the paper, in its edge-based pixel coordinates.
+fn typeset_tan_gamma(u_paper: f64, v_paper: f64) -> f64 {
+    let (half_u, tan_half_hfov) = (256.0, 15f64.to_radians().tan());
+    (u_paper - half_u) / ((half_u * tan_half_hfov).powi(2) + v_paper.powi(2)).sqrt()
+}
+
+#[test]
+fn typeset_eq3_is_garbled_and_the_corrected_one_matches_the_geometry() {
+    // Regression guard for the derivation in `derivation`: the typeset Eq. (3) puts a lateral
+    // point 3.6 times too far out on the centre row and 14 times at the top-right corner; the
+    // corrected form matches the ray-plane intersection. Pixels: right edge, centre row / top.
+    let camera = Camera::paper();
+    for (u_paper, v_paper, typeset_factor) in [(512.0, 256.0, 3.605), (512.0, 0.0, 14.42)] {
+        let (u, v) = (u_paper - 0.5, v_paper - 0.5);
+        let expected = ray_plane_reference(&CameraParams::PAPER, u, v).unwrap();
+        let corrected = camera.pixel_to_ground(u, v).unwrap();
+        assert!((corrected - expected).norm() < RAY_PLANE_TOL_M);
+        // Eq. (4) with the typeset γ', using the correct forward distance of Eq. (2).
+        let typeset_right = 2f64.hypot(expected.x) * typeset_tan_gamma(u_paper, v_paper);
+        let factor = typeset_right / -expected.y;
+        // The factor is quoted to 3-4 digits in the docs: 1e-3 relative.
+        assert!((factor / typeset_factor - 1.0).abs() < 1e-3, "{factor}");
+    }
+}
