@@ -13,7 +13,7 @@ const COVARIANCE_SYMMETRY_RTOL: f64 = 1e-9;
 const COVARIANCE_PSD_RTOL: f64 = 1e-9;
 
 /// A pixel's viewing ray in the rover frame: every point `origin_in_rover + t *
-/// direction_in_rover`, `t >= 0`, projects onto that pixel.
+/// direction_in_rover`, `t > 0`, projects onto that pixel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ray {
     /// The camera centre, rover frame, m.
