@@ -1,0 +1,433 @@
+//! Fast-Hessian detection (Bay et al., CVIU 2008, §3): box-filter approximations of the
+//! second-order Gaussian derivatives evaluated on an integral image, their determinant over
+//! a pyramid of filter sizes, 3x3x3 non-maximum suppression and quadratic interpolation.
+
+use rayon::prelude::*;
+
+use super::IntegralImage;
+use crate::FeatureError;
+
+/// Relative weight of the `Dxy` box response in the determinant (§3.2: `0.9`, which balances
+/// the box filters against the Gaussian derivatives they approximate at `L = 9`).
+pub const HESSIAN_DXY_WEIGHT: f32 = 0.9;
+/// Side of the smallest box filter (approximates a Gaussian of sigma 1.2).
+pub const BASE_FILTER_SIDE: usize = 9;
+/// Gaussian sigma per unit of filter side: `sigma = 1.2 L / 9` (§3.3).
+pub const SIGMA_PER_FILTER_SIDE: f32 = 1.2 / 9.0;
+/// Filter sizes per octave (§3.3: 9, 15, 21, 27 in the first).
+pub const LAYERS_PER_OCTAVE: usize = 4;
+/// Most octaves accepted (the 8th octave's largest filter is already 1539 px wide).
+pub const MAX_OCTAVES: usize = 8;
+
+/// Tuning of [`FastHessian`]; validated by [`FastHessian::new`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct HessianParams {
+    /// Number of octaves (1..=8). Octave `o` uses filter sides `3 (2^(o+1) (i+1) + 1)`,
+    /// `i = 0..4` (9, 15, 21, 27; 15, 27, 39, 51; 27, 51, 75, 99; ...). Default 4.
+    pub octaves: usize,
+    /// Sampling step of the first octave in pixels (1..=8); it doubles per octave. Bay et al.
+    /// use 2, OpenCV 1. Default 1.
+    pub initial_step: usize,
+    /// Minimum determinant response, in units of intensity scaled to `[0, 1]` and filter
+    /// responses normalised by the filter area. OpenCV's `hessianThreshold` `t` (0..255
+    /// intensities) is `t / 255^2` here, so 0.0004 ≈ OpenCV 26. Default 0.0002.
+    pub threshold: f32,
+    /// Keep only the strongest `N` points (by response) when set. Default `None`.
+    pub max_points: Option<usize>,
+    /// Reject a maximum whose interpolated offset exceeds this many samples in x, y or scale
+    /// (`(0, 1]`; 0.5 is Lowe's rule, 1 OpenCV's). Default 1.
+    pub max_offset: f32,
+}
+
+impl Default for HessianParams {
+    fn default() -> Self {
+        Self { octaves: 4, initial_step: 1, threshold: 0.0002, max_points: None, max_offset: 1.0 }
+    }
+}
+
+impl HessianParams {
+    /// Checks every field's range.
+    ///
+    /// # Errors
+    /// [`FeatureError::InvalidParameter`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), FeatureError> {
+        if !(1..=MAX_OCTAVES).contains(&self.octaves) {
+            return Err(FeatureError::invalid("hessian.octaves", self.octaves, "must be in 1..=8"));
+        }
+        if !(1..=8).contains(&self.initial_step) {
+            return Err(FeatureError::invalid(
+                "hessian.initial_step",
+                self.initial_step,
+                "must be in 1..=8",
+            ));
+        }
+        if !(self.threshold.is_finite() && self.threshold >= 0.0) {
+            return Err(FeatureError::invalid(
+                "hessian.threshold",
+                self.threshold,
+                "must be finite and >= 0",
+            ));
+        }
+        if self.max_points == Some(0) {
+            return Err(FeatureError::invalid("hessian.max_points", 0, "must be >= 1 when set"));
+        }
+        if !(self.max_offset > 0.0 && self.max_offset <= 1.0) {
+            return Err(FeatureError::invalid("hessian.max_offset", self.max_offset, "must be in (0, 1]"));
+        }
+        Ok(())
+    }
+}
+
+/// A SURF interest point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Keypoint {
+    /// Column in pixels, `(0, 0)` = centre of the top-left pixel.
+    pub x: f32,
+    /// Row in pixels.
+    pub y: f32,
+    /// Gaussian sigma of the (interpolated) filter size: `1.2 L / 9`, pixels.
+    pub scale: f32,
+    /// Interpolated determinant of the Hessian (see [`HessianParams::threshold`] for units).
+    pub response: f32,
+    /// `true` when the trace `Dxx + Dyy` is positive (a dark blob on a bright surround).
+    pub laplacian_positive: bool,
+    /// Dominant orientation in radians, `[0, 2 pi)`; `None` before description or for U-SURF.
+    pub angle: Option<f32>,
+    /// Octave the point was found in.
+    pub octave: u8,
+}
+
+/// One response layer, sampled every `step` pixels.
+#[derive(Debug, Clone, Default)]
+struct Layer {
+    side: usize,
+    step: usize,
+    cols: usize,
+    rows: usize,
+    det: Vec<f32>,
+}
+
+impl Layer {
+    #[inline]
+    fn at(&self, x: usize, y: usize) -> f32 {
+        self.det[(y / self.step) * self.cols + x / self.step]
+    }
+}
+
+/// Per-thread row buffers for the box sums.
+#[derive(Debug, Default)]
+struct RowScratch {
+    dxx: Vec<i32>,
+    dyy: Vec<i32>,
+    dxy: Vec<i32>,
+}
+
+/// The Fast-Hessian detector with its reusable response layers.
+///
+/// Runs on the current rayon pool (rows of each layer and of the suppression in parallel);
+/// install a one-thread pool to run it single-threaded.
+#[derive(Debug, Clone)]
+pub struct FastHessian {
+    params: HessianParams,
+    layers: Vec<Layer>,
+}
+
+/// Filter side of layer `i` of octave `o`.
+#[must_use]
+pub fn filter_side(octave: usize, layer: usize) -> usize {
+    3 * ((1 << (octave + 1)) * (layer + 1) + 1)
+}
+
+impl FastHessian {
+    /// A detector with validated parameters.
+    ///
+    /// # Errors
+    /// When a parameter is out of range (see [`HessianParams::validate`]).
+    pub fn new(params: HessianParams) -> Result<Self, FeatureError> {
+        params.validate()?;
+        Ok(Self { params, layers: Vec::new() })
+    }
+
+    /// The parameters.
+    #[must_use]
+    pub fn params(&self) -> &HessianParams {
+        &self.params
+    }
+
+    /// Index into `self.layers` of layer `i` of octave `o` (shared filter sizes are computed
+    /// once, at the finest step that needs them: octave `o`'s layers 0 and 1 are octave
+    /// `o - 1`'s layers 1 and 3).
+    fn layer_index(octave: usize, layer: usize) -> usize {
+        match (octave, layer) {
+            (0, i) => i,
+            (o, 0) => Self::layer_index(o - 1, 1),
+            (o, 1) => Self::layer_index(o - 1, 3),
+            (o, i) => 4 + 2 * (o - 1) + (i - 2),
+        }
+    }
+
+    /// Finds the interest points of the image behind `integral`, strongest first.
+    pub fn detect(&mut self, integral: &IntegralImage) -> Vec<Keypoint> {
+        let (w, h) = (integral.width(), integral.height());
+        // Smaller than the first filter (or empty): nothing to evaluate.
+        if w < BASE_FILTER_SIDE + 2 || h < BASE_FILTER_SIDE + 2 {
+            return Vec::new();
+        }
+        self.compute_layers(integral);
+        let mut points: Vec<Keypoint> = Vec::new();
+        for octave in 0..self.params.octaves {
+            self.suppress_octave(integral, octave, &mut points);
+        }
+        points.sort_by(|a, b| b.response.total_cmp(&a.response));
+        if let Some(n) = self.params.max_points {
+            points.truncate(n);
+        }
+        points
+    }
+
+    fn compute_layers(&mut self, integral: &IntegralImage) {
+        let (w, h) = (integral.width(), integral.height());
+        let n_layers = 4 + 2 * (self.params.octaves - 1);
+        self.layers.resize_with(n_layers, Layer::default);
+        for octave in 0..self.params.octaves {
+            let step = self.params.initial_step << octave;
+            let first_new = if octave == 0 { 0 } else { 2 };
+            for i in first_new..LAYERS_PER_OCTAVE {
+                let layer = &mut self.layers[Self::layer_index(octave, i)];
+                layer.side = filter_side(octave, i);
+                layer.step = step;
+                layer.cols = (w - 1) / step + 1;
+                layer.rows = (h - 1) / step + 1;
+                layer.det.clear();
+                layer.det.resize(layer.cols * layer.rows, 0.0);
+                fill_layer(layer, integral);
+            }
+        }
+    }
+
+    fn suppress_octave(&self, integral: &IntegralImage, octave: usize, out: &mut Vec<Keypoint>) {
+        let (w, h) = (integral.width(), integral.height());
+        let step = self.params.initial_step << octave;
+        let layers: [&Layer; 4] =
+            std::array::from_fn(|i| &self.layers[Self::layer_index(octave, i)]);
+        let margin = layers[3].side / 2 + step;
+        if w <= 2 * margin || h <= 2 * margin {
+            return;
+        }
+        // Octave grid indices whose 3x3 neighbourhood has all four filters inside the image.
+        let lo = margin.div_ceil(step);
+        let hi_x = (w - 1 - margin) / step;
+        let hi_y = (h - 1 - margin) / step;
+        if hi_x < lo || hi_y < lo {
+            return;
+        }
+        let threshold = self.params.threshold;
+        let max_offset = self.params.max_offset;
+        let side_step = filter_side(octave, 1) - filter_side(octave, 0);
+        let found: Vec<Keypoint> = (lo..=hi_y)
+            .into_par_iter()
+            .flat_map_iter(|j| {
+                let mut row_points = Vec::new();
+                for i in lo..=hi_x {
+                    for m in 1..=2 {
+                        let (x, y) = (i * step, j * step);
+                        let v = layers[m].at(x, y);
+                        if v <= threshold || !is_maximum(&layers, m, x, y, step, v) {
+                            continue;
+                        }
+                        if let Some(p) = interpolate(
+                            integral, &layers, m, x, y, step, side_step, octave, max_offset,
+                        ) {
+                            row_points.push(p);
+                        }
+                    }
+                }
+                row_points
+            })
+            .collect();
+        out.extend(found);
+    }
+}
+
+/// `true` when `v` (layer `m` at `(x, y)`) exceeds its 26 neighbours.
+#[inline]
+fn is_maximum(layers: &[&Layer; 4], m: usize, x: usize, y: usize, step: usize, v: f32) -> bool {
+    for (l, layer) in layers.iter().enumerate().take(m + 2).skip(m - 1) {
+        for yy in [y - step, y, y + step] {
+            for xx in [x - step, x, x + step] {
+                if layer.at(xx, yy) >= v && !(l == m && xx == x && yy == y) {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Fits a 3-D quadratic to the 3x3x3 neighbourhood (Brown & Lowe 2002, as Bay et al. §3.3)
+/// and returns the refined point, or `None` when the fit is degenerate or the offset exceeds
+/// `max_offset` samples.
+#[allow(clippy::too_many_arguments)]
+fn interpolate(
+    integral: &IntegralImage,
+    layers: &[&Layer; 4],
+    m: usize,
+    x: usize,
+    y: usize,
+    step: usize,
+    side_step: usize,
+    octave: usize,
+    max_offset: f32,
+) -> Option<Keypoint> {
+    let v = |l: usize, dx: isize, dy: isize| -> f64 {
+        let xx = (x as isize + dx * step as isize) as usize;
+        let yy = (y as isize + dy * step as isize) as usize;
+        f64::from(layers[l].at(xx, yy))
+    };
+    let c = v(m, 0, 0);
+    // Derivatives in sample units (x, y: one octave step; s: one layer).
+    let gx = (v(m, 1, 0) - v(m, -1, 0)) / 2.0;
+    let gy = (v(m, 0, 1) - v(m, 0, -1)) / 2.0;
+    let gs = (v(m + 1, 0, 0) - v(m - 1, 0, 0)) / 2.0;
+    let hxx = v(m, 1, 0) + v(m, -1, 0) - 2.0 * c;
+    let hyy = v(m, 0, 1) + v(m, 0, -1) - 2.0 * c;
+    let hss = v(m + 1, 0, 0) + v(m - 1, 0, 0) - 2.0 * c;
+    let hxy = (v(m, 1, 1) - v(m, -1, 1) - v(m, 1, -1) + v(m, -1, -1)) / 4.0;
+    let hxs = (v(m + 1, 1, 0) - v(m + 1, -1, 0) - v(m - 1, 1, 0) + v(m - 1, -1, 0)) / 4.0;
+    let hys = (v(m + 1, 0, 1) - v(m + 1, 0, -1) - v(m - 1, 0, 1) + v(m - 1, 0, -1)) / 4.0;
+    // Solve H d = -g by Cramer's rule (H symmetric).
+    let det = hxx * (hyy * hss - hys * hys) - hxy * (hxy * hss - hys * hxs)
+        + hxs * (hxy * hys - hyy * hxs);
+    if !det.is_finite() || det.abs() < f64::MIN_POSITIVE {
+        return None;
+    }
+    let (bx, by, bs) = (-gx, -gy, -gs);
+    let dx = (bx * (hyy * hss - hys * hys) - hxy * (by * hss - hys * bs)
+        + hxs * (by * hys - hyy * bs))
+        / det;
+    let dy = (hxx * (by * hss - hys * bs) - bx * (hxy * hss - hys * hxs)
+        + hxs * (hxy * bs - by * hxs))
+        / det;
+    let ds = (hxx * (hyy * bs - by * hys) - hxy * (hxy * bs - by * hxs)
+        + bx * (hxy * hys - hyy * hxs))
+        / det;
+    let lim = f64::from(max_offset);
+    if !(dx.abs() <= lim && dy.abs() <= lim && ds.abs() <= lim) {
+        return None;
+    }
+    let response = c + 0.5 * (gx * dx + gy * dy + gs * ds);
+    let side = layers[m].side as f64 + ds * side_step as f64;
+    Some(Keypoint {
+        x: (x as f64 + dx * step as f64) as f32,
+        y: (y as f64 + dy * step as f64) as f32,
+        scale: (f64::from(SIGMA_PER_FILTER_SIDE) * side) as f32,
+        response: response as f32,
+        laplacian_positive: trace(integral, layers[m].side, x, y) > 0,
+        angle: None,
+        octave: octave as u8,
+    })
+}
+
+/// `Dxx + Dyy` (unnormalised) of the filter of side `side` centred on pixel `(x, y)`.
+fn trace(integral: &IntegralImage, side: usize, x: usize, y: usize) -> i64 {
+    let (x, y) = (x as isize, y as isize);
+    let l = (side / 3) as isize;
+    let o = (side / 2) as isize;
+    let half_mid = (l - 1) / 2;
+    let b = |x0, y0, x1, y1| i64::from(integral.box_sum(x0, y0, x1, y1));
+    let dxx = b(x - o, y - l + 1, x + o + 1, y + l) - 3 * b(x - half_mid, y - l + 1, x + half_mid + 1, y + l);
+    let dyy = b(x - l + 1, y - o, x + l, y + o + 1) - 3 * b(x - l + 1, y - half_mid, x + l, y + half_mid + 1);
+    dxx + dyy
+}
+
+/// Computes the determinant layer over every grid point whose filter lies inside the image
+/// (the others stay 0).
+fn fill_layer(layer: &mut Layer, integral: &IntegralImage) {
+    let (w, h) = (integral.width(), integral.height());
+    let side = layer.side;
+    let step = layer.step;
+    let o = side / 2;
+    if w < side || h < side {
+        return;
+    }
+    // Grid indices k with k*step - o >= 0 and k*step + o <= w - 1.
+    let k_lo = o.div_ceil(step);
+    let kx_hi = (w - 1 - o) / step;
+    let ky_hi = (h - 1 - o) / step;
+    if kx_hi < k_lo || ky_hi < k_lo {
+        return;
+    }
+    let n = kx_hi - k_lo + 1;
+    let l = side / 3;
+    // Eq. (area normalisation): responses divided by L^2, intensities by 255.
+    let inv_area = 1.0 / (255.0 * (side * side) as f32);
+    let wxy = HESSIAN_DXY_WEIGHT * HESSIAN_DXY_WEIGHT;
+    let cols = layer.cols;
+    let data = integral.data();
+    let stride = integral.stride();
+    let row_of = |r: usize| &data[r * stride..(r + 1) * stride];
+    let x_start = k_lo * step;
+    layer.det.par_chunks_mut(cols).enumerate().skip(k_lo).take(ky_hi + 1 - k_lo).for_each_init(
+        RowScratch::default,
+        |scratch, (j, out)| {
+            let y = j * step;
+            for buf in [&mut scratch.dxx, &mut scratch.dyy, &mut scratch.dxy] {
+                buf.clear();
+                buf.resize(n, 0);
+            }
+            let half_mid = (l - 1) / 2;
+            // Box with rows [y + r0, y + r1) and columns [x + c0, x + c1), offsets relative
+            // to the centre pixel; `add_box` accumulates weight * sum for every x of the row.
+            let boxes = |buf: &mut Vec<i32>, r0: isize, r1: isize, c0: isize, c1: isize, wgt: i32| {
+                let top = row_of((y as isize + r0) as usize);
+                let bot = row_of((y as isize + r1) as usize);
+                let a = (x_start as isize + c0) as usize;
+                let b = (x_start as isize + c1) as usize;
+                add_box(buf, top, bot, a, b, step, wgt);
+            };
+            let (l, o, hm) = (l as isize, o as isize, half_mid as isize);
+            // Dxx: three lobes (+1, -2, +1) of l columns, 2l - 1 rows = whole - 3 * middle.
+            boxes(&mut scratch.dxx, -l + 1, l, -o, o + 1, 1);
+            boxes(&mut scratch.dxx, -l + 1, l, -hm, hm + 1, -3);
+            // Dyy: the transpose.
+            boxes(&mut scratch.dyy, -o, o + 1, -l + 1, l, 1);
+            boxes(&mut scratch.dyy, -hm, hm + 1, -l + 1, l, -3);
+            // Dxy: four l x l quadrants around the centre, one pixel apart.
+            boxes(&mut scratch.dxy, -l, 0, -l, 0, 1);
+            boxes(&mut scratch.dxy, -l, 0, 1, l + 1, -1);
+            boxes(&mut scratch.dxy, 1, l + 1, -l, 0, -1);
+            boxes(&mut scratch.dxy, 1, l + 1, 1, l + 1, 1);
+            let out = &mut out[k_lo..k_lo + n];
+            let (dxx, dyy, dxy) = (&scratch.dxx[..n], &scratch.dyy[..n], &scratch.dxy[..n]);
+            for i in 0..n {
+                let xx = dxx[i] as f32 * inv_area;
+                let yy = dyy[i] as f32 * inv_area;
+                let xy = dxy[i] as f32 * inv_area;
+                // Eq. (3) of Bay et al.: det(H_approx) = Dxx Dyy - (0.9 Dxy)^2.
+                out[i] = xx * yy - wxy * xy * xy;
+            }
+        },
+    );
+}
+
+/// `buf[i] += weight * (box sum with columns [a + i step, b + i step) between integral rows
+/// `top` and `bot`)`; wrapping `u32` arithmetic is exact for these box sizes (see
+/// [`IntegralImage`]) and the result fits `i32`.
+#[inline]
+fn add_box(buf: &mut [i32], top: &[u32], bot: &[u32], a: usize, b: usize, step: usize, weight: i32) {
+    let n = buf.len();
+    if step == 1 {
+        // Unit stride: equal-length slices so the loop has no bounds checks and vectorises.
+        let (ta, tb, ba, bb) = (&top[a..a + n], &top[b..b + n], &bot[a..a + n], &bot[b..b + n]);
+        for i in 0..n {
+            let s = bb[i].wrapping_sub(ba[i]).wrapping_sub(tb[i]).wrapping_add(ta[i]);
+            buf[i] = buf[i].wrapping_add((s as i32).wrapping_mul(weight));
+        }
+    } else {
+        for (i, v) in buf.iter_mut().enumerate() {
+            let (ia, ib) = (a + i * step, b + i * step);
+            let s = bot[ib].wrapping_sub(bot[ia]).wrapping_sub(top[ib]).wrapping_add(top[ia]);
+            *v = v.wrapping_add((s as i32).wrapping_mul(weight));
+        }
+    }
+}

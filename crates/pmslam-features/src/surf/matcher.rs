@@ -1,0 +1,254 @@
+//! Brute-force L2 matching of SURF descriptors.
+
+use rayon::prelude::*;
+
+use super::{DESCRIPTOR_LEN, Descriptor};
+use crate::FeatureError;
+
+/// Which tests a candidate match must pass; each can be switched off.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MatcherParams {
+    /// Only compare descriptors whose keypoints have the same Laplacian sign (Bay et al.
+    /// §4.3: a dark blob never matches a bright one). Default `true`.
+    pub check_laplacian: bool,
+    /// Reject matches whose Euclidean distance is at or above this (the paper's threshold
+    /// criterion; unit-length descriptors, so distances lie in `[0, 2]`). Default `None`.
+    pub max_distance: Option<f32>,
+    /// Lowe's ratio test: accept only if `best < ratio * second best` (in `(0, 1]`).
+    /// A query with a single candidate passes. Default `Some(0.8)`.
+    pub ratio: Option<f32>,
+    /// Keep a match only if the query is also the train descriptor's nearest. Default `true`.
+    pub mutual: bool,
+}
+
+impl Default for MatcherParams {
+    fn default() -> Self {
+        Self { check_laplacian: true, max_distance: None, ratio: Some(0.8), mutual: true }
+    }
+}
+
+impl MatcherParams {
+    /// Checks the ranges.
+    ///
+    /// # Errors
+    /// [`FeatureError::InvalidParameter`] naming the bad field.
+    pub fn validate(&self) -> Result<(), FeatureError> {
+        if let Some(d) = self.max_distance
+            && !(d.is_finite() && d > 0.0)
+        {
+            return Err(FeatureError::invalid("matcher.max_distance", d, "must be finite and > 0"));
+        }
+        if let Some(r) = self.ratio
+            && !(r > 0.0 && r <= 1.0)
+        {
+            return Err(FeatureError::invalid("matcher.ratio", r, "must be in (0, 1]"));
+        }
+        Ok(())
+    }
+}
+
+/// An accepted match: `query[query]` ↔ `train[train]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Match {
+    /// Index into the query descriptors.
+    pub query: usize,
+    /// Index into the train descriptors.
+    pub train: usize,
+    /// Euclidean distance between the two descriptors.
+    pub distance: f32,
+}
+
+/// Brute-force matcher (rows of the distance matrix in parallel on the current rayon pool).
+#[derive(Debug, Clone)]
+pub struct Matcher {
+    params: MatcherParams,
+}
+
+/// Squared Euclidean distance, accumulated in 8 independent lanes so the compiler can keep
+/// the sum in SIMD registers (a single running sum would force sequential adds).
+#[inline]
+#[must_use]
+pub fn squared_distance(a: &[f32; DESCRIPTOR_LEN], b: &[f32; DESCRIPTOR_LEN]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    for (ca, cb) in a.chunks_exact(8).zip(b.chunks_exact(8)) {
+        for k in 0..8 {
+            let d = ca[k] - cb[k];
+            acc[k] += d * d;
+        }
+    }
+    (acc[0] + acc[4]) + (acc[1] + acc[5]) + (acc[2] + acc[6]) + (acc[3] + acc[7])
+}
+
+impl Matcher {
+    /// A matcher with validated parameters.
+    ///
+    /// # Errors
+    /// When a parameter is out of range.
+    pub fn new(params: MatcherParams) -> Result<Self, FeatureError> {
+        params.validate()?;
+        Ok(Self { params })
+    }
+
+    /// The parameters.
+    #[must_use]
+    pub fn params(&self) -> &MatcherParams {
+        &self.params
+    }
+
+    /// Matches every query descriptor to its nearest train descriptor and keeps those that
+    /// pass the configured tests, ordered by query index.
+    #[must_use]
+    pub fn match_descriptors(&self, query: &[Descriptor], train: &[Descriptor]) -> Vec<Match> {
+        let (nq, nt) = (query.len(), train.len());
+        if nq == 0 || nt == 0 {
+            return Vec::new();
+        }
+        let check = self.params.check_laplacian;
+        // Squared distances, row per query; an excluded pair is +inf.
+        let mut d2 = vec![f32::INFINITY; nq * nt];
+        d2.par_chunks_mut(nt).zip(query.par_iter()).for_each(|(row, q)| {
+            for (out, t) in row.iter_mut().zip(train) {
+                if !check || q.laplacian_positive == t.laplacian_positive {
+                    *out = squared_distance(&q.values, &t.values);
+                }
+            }
+        });
+        let best_query_of_train: Vec<usize> = if self.params.mutual {
+            let mut best = vec![(f32::INFINITY, usize::MAX); nt];
+            for (i, row) in d2.chunks_exact(nt).enumerate() {
+                for (b, &v) in best.iter_mut().zip(row) {
+                    if v < b.0 {
+                        *b = (v, i);
+                    }
+                }
+            }
+            best.into_iter().map(|(_, i)| i).collect()
+        } else {
+            Vec::new()
+        };
+        let ratio2 = self.params.ratio.map(|r| r * r);
+        let max2 = self.params.max_distance.map(|d| d * d);
+        d2.par_chunks(nt)
+            .enumerate()
+            .filter_map(|(i, row)| {
+                let (mut b1, mut b2, mut j1) = (f32::INFINITY, f32::INFINITY, usize::MAX);
+                for (j, &v) in row.iter().enumerate() {
+                    if v < b1 {
+                        (b2, b1, j1) = (b1, v, j);
+                    } else if v < b2 {
+                        b2 = v;
+                    }
+                }
+                if !b1.is_finite() {
+                    return None;
+                }
+                if let Some(r2) = ratio2
+                    && b2.is_finite()
+                    && b1 >= r2 * b2
+                {
+                    return None;
+                }
+                if let Some(m2) = max2
+                    && b1 >= m2
+                {
+                    return None;
+                }
+                if self.params.mutual && best_query_of_train[j1] != i {
+                    return None;
+                }
+                Some(Match { query: i, train: j1, distance: b1.sqrt() })
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn desc(seed: u64, sign: bool) -> Descriptor {
+        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut values = [0.0f32; DESCRIPTOR_LEN];
+        for v in &mut values {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            *v = (s % 1000) as f32 / 1000.0 - 0.5;
+        }
+        let n = values.iter().map(|v| v * v).sum::<f32>().sqrt();
+        values.iter_mut().for_each(|v| *v /= n);
+        Descriptor { values, laplacian_positive: sign }
+    }
+
+    /// Independent reference: straightforward double loop with f64 distances.
+    fn reference(p: &MatcherParams, q: &[Descriptor], t: &[Descriptor]) -> Vec<(usize, usize)> {
+        let dist = |a: &Descriptor, b: &Descriptor| -> f64 {
+            if p.check_laplacian && a.laplacian_positive != b.laplacian_positive {
+                return f64::INFINITY;
+            }
+            a.values.iter().zip(&b.values).map(|(x, y)| f64::from(x - y).powi(2)).sum::<f64>().sqrt()
+        };
+        let nearest = |a: &Descriptor, set: &[Descriptor]| -> (usize, f64, f64) {
+            let mut ds: Vec<(f64, usize)> = set.iter().enumerate().map(|(j, b)| (dist(a, b), j)).collect();
+            ds.sort_by(|x, y| x.0.total_cmp(&y.0));
+            (ds[0].1, ds[0].0, ds.get(1).map_or(f64::INFINITY, |x| x.0))
+        };
+        let mut out = Vec::new();
+        if q.is_empty() || t.is_empty() {
+            return out;
+        }
+        for (i, a) in q.iter().enumerate() {
+            let (j, d1, d2) = nearest(a, t);
+            if !d1.is_finite() {
+                continue;
+            }
+            if let Some(r) = p.ratio && d2.is_finite() && d1 >= f64::from(r) * d2 {
+                continue;
+            }
+            if let Some(m) = p.max_distance && d1 >= f64::from(m) {
+                continue;
+            }
+            if p.mutual && nearest(&t[j], q).0 != i {
+                continue;
+            }
+            out.push((i, j));
+        }
+        out
+    }
+
+    proptest! {
+        #[test]
+        fn matches_agree_with_a_plain_double_loop(
+            nq in 0usize..30, nt in 0usize..30, seed in any::<u64>(),
+            check in any::<bool>(), mutual in any::<bool>(),
+            ratio in proptest::option::of(0.5f32..1.0), max_d in proptest::option::of(0.5f32..1.5),
+        ) {
+            let q: Vec<_> = (0..nq as u64).map(|k| desc(seed ^ k, k % 3 == 0)).collect();
+            // Half the train set are noisy copies of queries, so real matches exist.
+            let t: Vec<_> = (0..nt as u64).map(|k| if k % 2 == 0 && (k as usize) < nq {
+                let mut d = q[k as usize];
+                d.values[(k % 64) as usize] += 0.05;
+                d
+            } else { desc(!seed ^ k, k % 2 == 0) }).collect();
+            let p = MatcherParams { check_laplacian: check, max_distance: max_d, ratio, mutual };
+            let got: Vec<_> = Matcher::new(p.clone()).unwrap().match_descriptors(&q, &t)
+                .iter().map(|m| (m.query, m.train)).collect();
+            // Random distances have no near-ties at the 1e-6 level, so f32 and f64 agree.
+            prop_assert_eq!(got, reference(&p, &q, &t));
+        }
+    }
+
+    #[test]
+    fn squared_distance_matches_the_direct_sum() {
+        let (a, b) = (desc(1, true), desc(2, true));
+        let direct: f32 = a.values.iter().zip(&b.values).map(|(x, y)| (x - y) * (x - y)).sum();
+        assert!((squared_distance(&a.values, &b.values) - direct).abs() < 1e-5);
+    }
+
+    #[test]
+    fn bad_parameters_are_refused_with_their_name() {
+        let err = Matcher::new(MatcherParams { ratio: Some(1.5), ..Default::default() }).unwrap_err();
+        assert_eq!(err.to_string(), "invalid parameter matcher.ratio = 1.5: must be in (0, 1]");
+    }
+}

@@ -1,0 +1,184 @@
+//! SURF (Bay, Ess, Tuytelaars, Van Gool, "Speeded-Up Robust Features", CVIU 110(3), 2008):
+//! the Fast-Hessian detector, orientation, the 64-D descriptor, brute-force matching, and
+//! [`SurfStage`], the SURF [`FeatureStage`](crate::FeatureStage).
+//!
+//! Start from [`Surf`] (detector + descriptor sharing one integral image) or [`SurfStage`]
+//! (that plus a [`DescriptorTracker`](crate::track::DescriptorTracker)).
+
+mod descriptor;
+mod hessian;
+mod integral;
+mod matcher;
+
+use image::GrayImage;
+
+pub use descriptor::{
+    DESCRIPTOR_HAAR_SIDE, DESCRIPTOR_LEN, DESCRIPTOR_SIGMA, DESCRIPTOR_WINDOW, Descriptor,
+    DescriptorParams, ORIENTATION_HAAR_SIDE, ORIENTATION_RADIUS, ORIENTATION_SIGMA,
+    ORIENTATION_WINDOW, SAMPLES_PER_SUBREGION, SUBREGIONS, SurfDescriptor,
+};
+pub use hessian::{
+    BASE_FILTER_SIDE, FastHessian, HESSIAN_DXY_WEIGHT, HessianParams, Keypoint, LAYERS_PER_OCTAVE,
+    MAX_OCTAVES, SIGMA_PER_FILTER_SIDE, filter_side,
+};
+pub use integral::IntegralImage;
+pub use matcher::{Match, Matcher, MatcherParams, squared_distance};
+
+use crate::track::{DescriptorTracker, TrackerParams};
+use crate::{Detection, DetectionKind, FeatureError, FeatureStage, TrackedFeature};
+
+/// All SURF tuning: detector and descriptor.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SurfParams {
+    /// Fast-Hessian detector.
+    pub hessian: HessianParams,
+    /// Orientation and descriptor.
+    pub descriptor: DescriptorParams,
+}
+
+/// Keypoints and their descriptors, in the same order (strongest first).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SurfFeatures {
+    /// The interest points, with orientation set (unless upright).
+    pub keypoints: Vec<Keypoint>,
+    /// One descriptor per keypoint.
+    pub descriptors: Vec<Descriptor>,
+}
+
+/// SURF detector + descriptor with a reusable integral image and response layers.
+///
+/// ```
+/// use pmslam_features::surf::{Surf, SurfParams};
+///
+/// // A dark disc on a bright background: one blob.
+/// let img = image::GrayImage::from_fn(64, 64, |x, y| {
+///     let d2 = (x as f32 - 31.0).powi(2) + (y as f32 - 30.0).powi(2);
+///     image::Luma([if d2 < 16.0 { 40 } else { 200 }])
+/// });
+/// let mut surf = Surf::new(SurfParams::default())?;
+/// let found = surf.detect_and_describe(&img);
+/// let best = &found.keypoints[0];
+/// assert!((best.x - 31.0).abs() < 0.5 && (best.y - 30.0).abs() < 0.5);
+/// assert!(best.laplacian_positive); // dark blob
+/// # Ok::<(), pmslam_features::FeatureError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Surf {
+    hessian: FastHessian,
+    descriptor: SurfDescriptor,
+    integral: IntegralImage,
+}
+
+impl Surf {
+    /// A SURF extractor with validated parameters.
+    ///
+    /// # Errors
+    /// When a parameter is out of range.
+    pub fn new(params: SurfParams) -> Result<Self, FeatureError> {
+        Ok(Self {
+            hessian: FastHessian::new(params.hessian)?,
+            descriptor: SurfDescriptor::new(params.descriptor)?,
+            integral: IntegralImage::new(),
+        })
+    }
+
+    /// Detector parameters.
+    #[must_use]
+    pub fn hessian_params(&self) -> &HessianParams {
+        self.hessian.params()
+    }
+
+    /// Descriptor parameters.
+    #[must_use]
+    pub fn descriptor_params(&self) -> &DescriptorParams {
+        self.descriptor.params()
+    }
+
+    /// Interest points only (no orientation), strongest first.
+    pub fn detect(&mut self, image: &GrayImage) -> Vec<Keypoint> {
+        self.integral.compute(image);
+        self.hessian.detect(&self.integral)
+    }
+
+    /// Orientations and descriptors of `keypoints` found in the image last passed to
+    /// [`Surf::detect`] (its integral image is kept).
+    pub fn describe(&self, keypoints: &mut [Keypoint]) -> Vec<Descriptor> {
+        self.descriptor.describe(&self.integral, keypoints)
+    }
+
+    /// Detection followed by description.
+    pub fn detect_and_describe(&mut self, image: &GrayImage) -> SurfFeatures {
+        let mut keypoints = self.detect(image);
+        let descriptors = self.describe(&mut keypoints);
+        SurfFeatures { keypoints, descriptors }
+    }
+
+    /// The integral image of the last frame.
+    #[must_use]
+    pub fn integral(&self) -> &IntegralImage {
+        &self.integral
+    }
+}
+
+impl From<&Keypoint> for Detection {
+    fn from(kp: &Keypoint) -> Self {
+        Self {
+            x: f64::from(kp.x),
+            y: f64::from(kp.y),
+            scale: f64::from(kp.scale),
+            angle: kp.angle.map(f64::from),
+            response: f64::from(kp.response),
+            kind: DetectionKind::Surf { laplacian_positive: kp.laplacian_positive },
+        }
+    }
+}
+
+/// The SURF feature configuration: [`Surf`] + [`DescriptorTracker`].
+#[derive(Debug, Clone)]
+pub struct SurfStage {
+    surf: Surf,
+    tracker: DescriptorTracker,
+    last: Vec<Detection>,
+}
+
+impl SurfStage {
+    /// A stage with validated parameters.
+    ///
+    /// # Errors
+    /// When a parameter is out of range.
+    pub fn new(surf: SurfParams, tracker: TrackerParams) -> Result<Self, FeatureError> {
+        Ok(Self { surf: Surf::new(surf)?, tracker: DescriptorTracker::new(tracker)?, last: Vec::new() })
+    }
+
+    /// The tracker (e.g. to inspect the number of live tracks).
+    #[must_use]
+    pub fn tracker(&self) -> &DescriptorTracker {
+        &self.tracker
+    }
+}
+
+impl FeatureStage for SurfStage {
+    fn name(&self) -> &'static str {
+        "surf"
+    }
+
+    fn detect(&mut self, frame: &GrayImage) -> Vec<Detection> {
+        self.surf.detect_and_describe(frame).keypoints.iter().map(Detection::from).collect()
+    }
+
+    fn step(&mut self, frame: &GrayImage) -> Vec<TrackedFeature> {
+        let found = self.surf.detect_and_describe(frame);
+        self.last = found.keypoints.iter().map(Detection::from).collect();
+        let pixels: Vec<[f64; 2]> = self.last.iter().map(|d| [d.x, d.y]).collect();
+        self.tracker.step(&pixels, &found.descriptors)
+    }
+
+    fn last_detections(&self) -> &[Detection] {
+        &self.last
+    }
+
+    fn reset(&mut self) {
+        self.tracker.reset();
+        self.last.clear();
+    }
+}
