@@ -598,20 +598,22 @@ impl Ekf {
     /// ```text
     /// (I − KH) P (I − KH)ᵀ + K R Kᵀ = P − K Mᵀ − M Kᵀ + K (H P Hᵀ + R) Kᵀ
     ///                               = P − K Mᵀ − M Kᵀ + K S Kᵀ
-    ///                               = P + M T Mᵀ,   T = G S Gᵀ − G − Gᵀ = (s² − 2s) S⁻¹
+    ///                               = P + M (G S Gᵀ − G − Gᵀ) Mᵀ
+    ///                               = P + (s² − 2s) M S⁻¹ Mᵀ
+    ///                               = P + σ W Wᵀ,   W = sqrt|s² − 2s| · M L⁻ᵀ,  S = L Lᵀ
     /// ```
     ///
-    /// It is the Joseph form, not the short form `P − K H P`: the two agree only for the optimal
-    /// gain, while this one is the exact covariance of the estimate for whatever gain is used,
-    /// which is why it stays correct (symmetric, PSD) with a sub-optimal gain. No n×n matrix is
-    /// formed: the update is the rank-2 term `D Mᵀ` with `D = M T`.
+    /// with σ = sign(s² − 2s). It is the Joseph form, not the short form `P − K H P`: the two
+    /// agree only for the optimal gain, while this one is the exact covariance of the estimate
+    /// for whatever gain is used, which is why it stays correct (symmetric, PSD) with a
+    /// sub-optimal gain. No n×n matrix is formed: the update is the rank-2 term `σ W Wᵀ`.
     ///
-    /// Within a frame the terms are not applied one by one: after j updates `P_j = P₀ + Σ D_q
-    /// M_qᵀ`, so the next `M = P_j Hᵀ = P₀ Hᵀ + Σ D_q (H M_q)ᵀ` costs O(n·j), and the sum is
-    /// added to `P₀` once at the end (one rank-2m pass over the upper triangle and a mirror):
-    /// the covariance is touched about once per frame instead of once per measurement. The
-    /// result equals sequential Joseph updates, each linearised at the state updated by the
-    /// measurements before it.
+    /// Within a frame the terms are not applied one by one: after j updates
+    /// `P_j = P₀ + σ Σ W_q W_qᵀ`, so the next `M = P_j Hᵀ = P₀ Hᵀ + σ Σ W_q (H W_q)ᵀ` costs
+    /// O(n·j), and the sum is added to `P₀` once at the end, as one rank-2m product over the
+    /// whole matrix: the covariance is read and written once per frame instead of once per
+    /// measurement. The result equals sequential Joseph updates, each linearised at the state
+    /// updated by the measurements before it.
     fn update_sequential(
         &mut self,
         known: &[(usize, CheckedMeasurement)],
@@ -619,14 +621,17 @@ impl Ekf {
     ) -> Result<Vec<(f64, bool)>, EkfError> {
         let n = self.mean.len();
         let ld = self.cov.nrows();
-        let capacity = LANDMARK_DIM * known.len();
-        let mut d_cols = DMatrix::<f64>::zeros(n, capacity);
-        let mut m_cols = DMatrix::<f64>::zeros(n, capacity);
+        // Eq. above: σ W Wᵀ with W scaled by sqrt|s² − 2s|.
+        let joseph_coefficient = gain_scale * gain_scale - 2.0 * gain_scale;
+        let sign = joseph_coefficient.signum();
+        let w_scale = joseph_coefficient.abs().sqrt();
+        let mut w_cols = DMatrix::<f64>::zeros(n, LANDMARK_DIM * known.len());
+        let mut m = vec![0.0; LANDMARK_DIM * n];
         let mut mean = self.mean.clone();
         let mut results = Vec::with_capacity(known.len());
         let mut used = 0usize;
         let p0 = self.cov.as_slice();
-        for (slot, m) in known {
+        for (slot, measurement) in known {
             let a = POSE_DIM + LANDMARK_DIM * slot;
             let pose = Pose2::new(mean[0], mean[1], mean[2]);
             let landmark = Vector2::new(mean[a], mean[a + 1]);
@@ -637,74 +642,65 @@ impl Ekf {
                 [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
                 [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
             ];
-            let c = 2 * used;
+            let (m0, m1) = m.split_at_mut(n);
             // M = P₀ Hᵀ from the 5 relevant columns of P₀.
             {
                 let cols: [&[f64]; 5] = columns.map(|k| &p0[k * ld..k * ld + n]);
-                let (m0, rest) = m_cols.as_mut_slice().split_at_mut((c + 1) * n);
-                let m0 = &mut m0[c * n..];
-                let m1 = &mut rest[..n];
                 for i in 0..n {
                     let p = [cols[0][i], cols[1][i], cols[2][i], cols[3][i], cols[4][i]];
                     m0[i] = h[0][0] * p[0] + h[0][1] * p[1] + h[0][2] * p[2] + h[0][3] * p[3] + h[0][4] * p[4];
                     m1[i] = h[1][0] * p[0] + h[1][1] * p[1] + h[1][2] * p[2] + h[1][3] * p[3] + h[1][4] * p[4];
                 }
             }
-            // Corrections from this frame's earlier updates: M += Σ_q D_q (H M_q)ᵀ.
+            // This frame's earlier updates: M += σ Σ_q W_q (H W_q)ᵀ.
             for q in 0..used {
-                let mq = m_cols.columns(2 * q, 2);
-                let mut e = Matrix2::<f64>::zeros(); // e[(r, t)] = (H M_q)[r, t]
-                for r in 0..2 {
-                    for t in 0..2 {
-                        e[(r, t)] = (0..5).map(|k| h[r][k] * mq[(columns[k], t)]).sum();
-                    }
-                }
-                for r in 0..2 {
-                    for t in 0..2 {
-                        let coefficient = e[(r, t)];
-                        // M[:, r] += D_q[:, t] · (H M_q)[r, t]
-                        for i in 0..n {
-                            let v = d_cols[(i, 2 * q + t)] * coefficient;
-                            m_cols[(i, c + r)] += v;
-                        }
-                    }
+                let (wq0, wq1) = w_cols.as_slice()[2 * q * n..(2 * q + 2) * n].split_at(n);
+                // e[r][t] = (H W_q)[r, t]
+                let e = [0, 1].map(|r| {
+                    [wq0, wq1].map(|wt| (0..5).map(|k| h[r][k] * wt[columns[k]]).sum::<f64>() * sign)
+                });
+                for i in 0..n {
+                    m0[i] += wq0[i] * e[0][0] + wq1[i] * e[0][1];
+                    m1[i] += wq0[i] * e[1][0] + wq1[i] * e[1][1];
                 }
             }
-            let mut s = m.r;
-            for r in 0..2 {
-                for t in 0..2 {
-                    s[(r, t)] += (0..5).map(|k| h[r][k] * m_cols[(columns[k], c + t)]).sum::<f64>();
+            let mut s = measurement.r;
+            for (r, hr) in h.iter().enumerate() {
+                for (t, mt) in [&*m0, &*m1].iter().enumerate() {
+                    s[(r, t)] += (0..5).map(|k| hr[k] * mt[columns[k]]).sum::<f64>();
                 }
             }
             let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
-            s[(0, 1)] = off;
-            s[(1, 0)] = off;
             let det = s[(0, 0)] * s[(1, 1)] - off * off;
             if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
-                return Err(EkfError::NumericalFailure { id: m.id, det });
+                return Err(EkfError::NumericalFailure { id: measurement.id, det });
             }
             let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
-            let innovation = m.z - z_hat;
+            let innovation = measurement.z - z_hat;
             let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
             let accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
             results.push((nis, accepted));
             if !accepted {
                 continue;
             }
-            let gain_times_innovation = s_inv * innovation * gain_scale; // G ν
-            let t = s_inv * (gain_scale * gain_scale - 2.0 * gain_scale);
+            // x ← x + K ν with K = M G, G = s S⁻¹.
+            let g_nu = s_inv * innovation * gain_scale;
+            // S = L Lᵀ; W = w_scale · M L⁻ᵀ, i.e. each row w solves w Lᵀ = m.
+            let l00 = s[(0, 0)].sqrt();
+            let l10 = off / l00;
+            let l11 = (det / s[(0, 0)]).sqrt();
+            let (w0, w1) = w_cols.as_mut_slice()[2 * used * n..(2 * used + 2) * n].split_at_mut(n);
             for i in 0..n {
-                let (mi0, mi1) = (m_cols[(i, c)], m_cols[(i, c + 1)]);
-                mean[i] += mi0 * gain_times_innovation.x + mi1 * gain_times_innovation.y;
-                d_cols[(i, c)] = mi0 * t[(0, 0)] + mi1 * t[(1, 0)];
-                d_cols[(i, c + 1)] = mi0 * t[(0, 1)] + mi1 * t[(1, 1)];
+                mean[i] += m0[i] * g_nu.x + m1[i] * g_nu.y;
+                let first = m0[i] / l00;
+                w0[i] = w_scale * first;
+                w1[i] = w_scale * ((m1[i] - first * l10) / l11);
             }
             mean[2] = wrap_angle(mean[2]);
             used += 1;
         }
-        if used > 0 {
-            let r = LANDMARK_DIM * used;
-            lowrank::add_symmetric_low_rank(&mut self.cov, n, d_cols.columns(0, r), m_cols.columns(0, r));
+        if used > 0 && sign != 0.0 {
+            lowrank::add_symmetric_rank_k(&mut self.cov, n, w_cols.columns(0, LANDMARK_DIM * used), sign);
         }
         self.mean = mean;
         Ok(results)
