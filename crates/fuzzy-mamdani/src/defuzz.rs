@@ -73,21 +73,15 @@ pub(crate) struct Set<'a> {
     pub lo: f64,
     pub hi: f64,
     pub terms: &'a [TermC],
-    /// Term index per activation slot.
-    pub slot_terms: &'a [usize],
-    /// Activation level per slot (the firing strength of the slot's rule).
-    pub levels: &'a [f64],
+    /// (term index, activation level > 0) of every consequent that fired.
+    pub active: &'a [(usize, f64)],
     pub implication: Implication,
     pub aggregation: Aggregation,
 }
 
 impl Set<'_> {
     fn active(&self) -> impl Iterator<Item = (&TermC, f64)> + '_ {
-        self.slot_terms
-            .iter()
-            .zip(self.levels)
-            .filter(|&(_, &w)| w > 0.0)
-            .map(|(&t, &w)| (&self.terms[t], w))
+        self.active.iter().map(|&(t, w)| (&self.terms[t], w))
     }
 
     /// The aggregated membership at `x`.
@@ -157,13 +151,20 @@ impl Set<'_> {
                 TermC::Singleton(_) => {}
             }
         }
-        cand.sort_unstable_by(f64::total_cmp);
+        sort_small(cand);
         cand.dedup();
     }
 
     /// Calls `emit(x0, y0, x1, y1)` for each linear piece of the (piecewise-linear) set, left
     /// to right. `cand` must come from [`Set::candidates`].
-    pub fn pieces(&self, cand: &[f64], mut emit: impl FnMut(f64, f64, f64, f64)) {
+    pub fn pieces(
+        &self,
+        cand: &[f64],
+        lines: &mut [(f64, f64)],
+        mut emit: impl FnMut(f64, f64, f64, f64),
+    ) {
+        let n_active = self.active.len();
+        let Some(lines) = lines.get_mut(..n_active) else { return };
         for iv in cand.windows(2) {
             let (x0, x1) = (iv[0], iv[1]);
             if x1 <= x0 {
@@ -171,10 +172,13 @@ impl Set<'_> {
             }
             let mid = 0.5 * (x0 + x1);
             // Each active term is linear on (x0, x1): its values at the two ends.
-            let line = |term: &TermC, w: f64| -> (f64, f64) {
-                let TermC::Pl(ref p) = *term else { return (0.0, 0.0) };
+            for (slot, (term, w)) in lines.iter_mut().zip(self.active()) {
+                let TermC::Pl(ref p) = *term else {
+                    *slot = (0.0, 0.0);
+                    continue;
+                };
                 let (a, b) = pl_line_ends(p, mid, x0, x1);
-                match self.implication {
+                *slot = match self.implication {
                     Implication::Product => (w * a, w * b),
                     Implication::Min => {
                         if 0.5 * (a + b) < w {
@@ -183,24 +187,28 @@ impl Set<'_> {
                             (w, w)
                         }
                     }
-                }
-            };
+                };
+            }
+            let get = |k: usize| lines[k];
             match self.aggregation {
                 Aggregation::Sum | Aggregation::ProbabilisticSum => {
                     let (mut a, mut b) = (0.0, 0.0);
-                    for (term, w) in self.active() {
-                        let (ta, tb) = line(term, w);
+                    for k in 0..n_active {
+                        let (ta, tb) = get(k);
                         a += ta;
                         b += tb;
                     }
                     emit(x0, a, x1, b);
                 }
                 Aggregation::Max => {
-                    // Walk the upper envelope of the lines over t in [0, 1].
+                    // Walk the upper envelope of the lines over t in [0, 1]: start on the
+                    // highest line at t = 0 (the steeper one on ties), then repeatedly jump to
+                    // the first steeper line that overtakes it. Slopes only increase, so this
+                    // ends after at most n_active pieces.
                     let h = x1 - x0;
                     let mut cur: Option<(f64, f64)> = None;
-                    for (term, w) in self.active() {
-                        let (a, b) = line(term, w);
+                    for k in 0..n_active {
+                        let (a, b) = get(k);
                         let better = match cur {
                             None => true,
                             Some((ca, cb)) => a > ca || (a == ca && b - a > cb - ca),
@@ -217,8 +225,8 @@ impl Set<'_> {
                     loop {
                         let cs = cb - ca;
                         let mut next: Option<(f64, f64, f64)> = None;
-                        for (term, w) in self.active() {
-                            let (a, b) = line(term, w);
+                        for k in 0..n_active {
+                            let (a, b) = get(k);
                             let s = b - a;
                             if s > cs {
                                 let tj = (ca - a) / (s - cs);
@@ -256,13 +264,18 @@ impl Set<'_> {
 
     /// Defuzzifies on the exact piecewise-linear path; `None` when the set is empty (no rule
     /// fired, or the active terms have no area in the range).
-    pub fn exact(&self, d: Defuzzifier, cand: &mut Vec<f64>) -> Option<f64> {
+    pub fn exact(
+        &self,
+        d: Defuzzifier,
+        cand: &mut Vec<f64>,
+        lines: &mut [(f64, f64)],
+    ) -> Option<f64> {
         self.candidates(cand);
         let cand = &cand[..];
         match d {
             Defuzzifier::Centroid => {
                 let (mut area, mut moment) = (0.0, 0.0);
-                self.pieces(cand, |x0, y0, x1, y1| {
+                self.pieces(cand, lines, |x0, y0, x1, y1| {
                     let h = x1 - x0;
                     area += h * (y0 + y1) * 0.5;
                     moment += h * (x0 * (2.0 * y0 + y1) + x1 * (y0 + 2.0 * y1)) / 6.0;
@@ -271,14 +284,14 @@ impl Set<'_> {
             }
             Defuzzifier::Bisector => {
                 let mut area = 0.0;
-                self.pieces(cand, |x0, y0, x1, y1| area += (x1 - x0) * (y0 + y1) * 0.5);
+                self.pieces(cand, lines, |x0, y0, x1, y1| area += (x1 - x0) * (y0 + y1) * 0.5);
                 if area <= 0.0 {
                     return None;
                 }
                 let half = 0.5 * area;
                 let eps = 1e-14 * area;
                 let (mut acc, mut left, mut right) = (0.0, None, self.lo);
-                self.pieces(cand, |x0, y0, x1, y1| {
+                self.pieces(cand, lines, |x0, y0, x1, y1| {
                     let piece = (x1 - x0) * (y0 + y1) * 0.5;
                     let (c0, c1) = (acc, acc + piece);
                     if left.is_none() && c1 >= half - eps {
@@ -298,13 +311,13 @@ impl Set<'_> {
             | Defuzzifier::MeanOfMaximum
             | Defuzzifier::LargestOfMaximum => {
                 let mut ymax = 0.0f64;
-                self.pieces(cand, |_, y0, _, y1| ymax = ymax.max(y0).max(y1));
+                self.pieces(cand, lines, |_, y0, _, y1| ymax = ymax.max(y0).max(y1));
                 if ymax <= 0.0 {
                     return None;
                 }
                 let floor = ymax * (1.0 - 1e-12);
                 let (mut first, mut last) = (f64::INFINITY, f64::NEG_INFINITY);
-                self.pieces(cand, |x0, y0, x1, y1| {
+                self.pieces(cand, lines, |x0, y0, x1, y1| {
                     for (x, y) in [(x0, y0), (x1, y1)] {
                         if y >= floor {
                             first = first.min(x);
@@ -318,9 +331,52 @@ impl Set<'_> {
         }
     }
 
+    /// Adds to `cand` the points where two active (implied) terms cross, so that under max
+    /// aggregation the set is smooth between consecutive candidates and the adaptive rule's
+    /// error estimate can be trusted. A kink between two Gauss–Kronrod nodes is otherwise
+    /// invisible to it: a Gaussian tail crossing a triangle's foot 4e-4 from an interval end
+    /// cost 2.7e-7 of centroid before this existed (see the tests).
+    ///
+    /// Each interval is scanned at [`CROSSING_SCAN`] points per pair of terms and every sign
+    /// change is bisected to full precision; at most [`MAX_CROSSINGS`] are kept per interval.
+    fn add_crossings(&self, cand: &mut Vec<f64>) {
+        if self.aggregation != Aggregation::Max {
+            return; // sums of smooth terms are smooth
+        }
+        let n = cand.len();
+        for k in 0..n.saturating_sub(1) {
+            let (x0, x1) = (cand[k], cand[k + 1]);
+            let mut found = 0;
+            for (i, (ti, wi)) in self.active().enumerate() {
+                for (tj, wj) in self.active().skip(i + 1) {
+                    let d = |x: f64| {
+                        self.implication.apply(wi, ti.mu(x)) - self.implication.apply(wj, tj.mu(x))
+                    };
+                    let (mut xa, mut da) = (x0, d(x0));
+                    for s in 1..=CROSSING_SCAN {
+                        let xb = if s == CROSSING_SCAN {
+                            x1
+                        } else {
+                            x0 + (x1 - x0) * s as f64 / CROSSING_SCAN as f64
+                        };
+                        let db = d(xb);
+                        if da * db < 0.0 && found < MAX_CROSSINGS {
+                            cand.push(bisect_root(d, xa, xb, da));
+                            found += 1;
+                        }
+                        (xa, da) = (xb, db);
+                    }
+                }
+            }
+        }
+        cand.sort_unstable_by(f64::total_cmp);
+        cand.dedup();
+    }
+
     /// Defuzzifies on the general path (adaptive integration between breakpoints).
     pub fn adaptive(&self, d: Defuzzifier, cand: &mut Vec<f64>, tolerance: f64) -> Option<f64> {
         self.candidates(cand);
+        self.add_crossings(cand);
         let cand = &cand[..];
         match d {
             Defuzzifier::Centroid | Defuzzifier::Bisector => {
@@ -477,6 +533,53 @@ impl Set<'_> {
     }
 }
 
+/// Sorts finite values ascending: insertion sort for the handful of breakpoints a typical
+/// output has (cheaper than the library sort's general machinery there), the library's
+/// unstable sort beyond.
+fn sort_small(v: &mut [f64]) {
+    const INSERTION_MAX: usize = 24;
+    if v.len() > INSERTION_MAX {
+        v.sort_unstable_by(f64::total_cmp);
+        return;
+    }
+    for i in 1..v.len() {
+        let x = v[i];
+        let mut j = i;
+        while j > 0 && v[j - 1] > x {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = x;
+    }
+}
+
+/// Points per interval and pair of terms at which [`Set::add_crossings`] looks for a sign
+/// change.
+pub(crate) const CROSSING_SCAN: usize = 32;
+/// Crossings kept per interval (the engine reserves room for them).
+pub(crate) const MAX_CROSSINGS: usize = 16;
+
+/// A root of `d` in `[a, b]`, given `d(a) = da` and a sign change over the interval.
+fn bisect_root(d: impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut da: f64) -> f64 {
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        let dm = d(m);
+        if dm == 0.0 {
+            return m;
+        }
+        if (dm < 0.0) == (da < 0.0) {
+            a = m;
+            da = dm;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
 fn pick_maximum(d: Defuzzifier, first: f64, last: f64) -> f64 {
     match d {
         Defuzzifier::SmallestOfMaximum => first,
@@ -630,7 +733,7 @@ mod tests {
             let exact = |p: i32| if p % 2 == 0 { 2.0 / f64::from(p + 1) } else { 0.0 };
             assert!((ka - exact(k)).abs() < 1e-14, "kronrod x^{k}: {ka}");
             assert!((km - exact(k + 1)).abs() < 1e-14, "kronrod x^{}: {km}", k + 1);
-            if k + 1 <= 13 {
+            if k < 13 {
                 assert!((ga - exact(k)).abs() < 1e-14, "gauss x^{k}: {ga}");
                 assert!((gm - exact(k + 1)).abs() < 1e-14, "gauss x^{}: {gm}", k + 1);
             }

@@ -16,8 +16,8 @@ use crate::shape::Shape;
 #[derive(Debug, Clone)]
 pub struct Engine {
     def: EngineDef,
-    /// Per input: its terms, compiled.
-    input_terms: Vec<Vec<TermC>>,
+    /// Every input term, compiled, in membership-table order.
+    input_terms: Vec<TermC>,
     /// Offset of each input's first term in the membership table.
     mu_offset: Vec<usize>,
     n_mu: usize,
@@ -28,6 +28,8 @@ pub struct Engine {
     outputs: Vec<OutputC>,
     stack_capacity: usize,
     cand_capacity: usize,
+    /// Largest number of consequent slots of one output.
+    max_slots: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -50,6 +52,10 @@ pub struct State {
     stack: Vec<f64>,
     firing: Vec<f64>,
     levels: Vec<f64>,
+    /// (term, level) of the consequents that fired, for the output being defuzzified.
+    active: Vec<(usize, f64)>,
+    /// One line per active term on the interval being integrated.
+    lines: Vec<(f64, f64)>,
     cand: Vec<f64>,
     outputs: Vec<f64>,
     previous: Vec<f64>,
@@ -272,7 +278,12 @@ impl Engine {
                 ));
             }
             let terms: Vec<TermC> = v.terms.iter().map(|t| TermC::new(&t.shape)).collect();
-            let cands = 2 + slot_terms.iter().map(|&t| terms[t].max_candidates()).sum::<usize>();
+            let mut cands =
+                2 + slot_terms.iter().map(|&t| terms[t].max_candidates()).sum::<usize>();
+            if slot_terms.iter().any(|&t| !terms[t].is_pl()) {
+                // room for the crossings the general path adds on every interval
+                cands *= 1 + crate::defuzz::MAX_CROSSINGS;
+            }
             cand_capacity = cand_capacity.max(cands);
             outputs.push(OutputC { terms, slots: (start, next_slot), slot_terms });
         }
@@ -283,11 +294,9 @@ impl Engine {
             rule_slot_list.extend(s);
         }
         let stack_capacity = rules.iter().map(|r| r.depth).max().unwrap_or(0);
-        let input_terms = def
-            .inputs
-            .iter()
-            .map(|v| v.terms.iter().map(|t| TermC::new(&t.shape)).collect())
-            .collect();
+        let max_slots = outputs.iter().map(|o| o.slot_terms.len()).max().unwrap_or(0);
+        let input_terms =
+            def.inputs.iter().flat_map(|v| v.terms.iter().map(|t| TermC::new(&t.shape))).collect();
         Ok(Engine {
             def,
             input_terms,
@@ -299,6 +308,7 @@ impl Engine {
             outputs,
             stack_capacity,
             cand_capacity,
+            max_slots,
         })
     }
 
@@ -341,9 +351,11 @@ impl Engine {
         let n_out = self.def.outputs.len();
         State {
             mu: vec![0.0; self.n_mu],
-            stack: Vec::with_capacity(self.stack_capacity),
+            stack: vec![0.0; self.stack_capacity.max(1)],
             firing: vec![0.0; self.rules.len()],
             levels: vec![0.0; n_slots],
+            active: Vec::with_capacity(self.max_slots),
+            lines: vec![(0.0, 0.0); self.max_slots],
             cand: Vec::with_capacity(self.cand_capacity),
             outputs: vec![f64::NAN; n_out],
             previous: vec![f64::NAN; n_out],
@@ -390,35 +402,37 @@ impl Engine {
             } else {
                 x
             };
-            let off = self.mu_offset[i];
-            for (t, term) in self.input_terms[i].iter().enumerate() {
-                state.mu[off + t] = term.mu(x);
+            let (off, n) = (self.mu_offset[i], v.terms.len());
+            for (m, term) in state.mu[off..off + n].iter_mut().zip(&self.input_terms[off..off + n])
+            {
+                *m = term.mu(x);
             }
         }
         let (and, or) = (self.def.and, self.def.or);
         for (r, rule) in self.rules.iter().enumerate() {
-            state.stack.clear();
+            // The program was compiled from a parsed rule: every operator finds its operands,
+            // and the stack was sized for the deepest rule.
+            let stack = &mut state.stack[..];
+            let mut sp = 0;
             for node in &rule.program {
                 match *node {
                     Node::Prop { mu, negate } => {
                         let m = state.mu[mu];
-                        state.stack.push(if negate { 1.0 - m } else { m });
+                        stack[sp] = if negate { 1.0 - m } else { m };
+                        sp += 1;
                     }
-                    Node::Not => {
-                        if let Some(top) = state.stack.last_mut() {
-                            *top = 1.0 - *top;
-                        }
+                    Node::Not => stack[sp - 1] = 1.0 - stack[sp - 1],
+                    Node::And => {
+                        sp -= 1;
+                        stack[sp - 1] = and.apply(stack[sp - 1], stack[sp]);
                     }
-                    Node::And | Node::Or => {
-                        let b = state.stack.pop().unwrap_or(0.0);
-                        if let Some(a) = state.stack.last_mut() {
-                            *a =
-                                if *node == Node::And { and.apply(*a, b) } else { or.apply(*a, b) };
-                        }
+                    Node::Or => {
+                        sp -= 1;
+                        stack[sp - 1] = or.apply(stack[sp - 1], stack[sp]);
                     }
                 }
             }
-            let strength = rule.weight * state.stack.pop().unwrap_or(0.0);
+            let strength = rule.weight * stack[0];
             state.firing[r] = strength;
             let (s0, s1) = self.rule_slots[r];
             for &slot in &self.rule_slot_list[s0..s1] {
@@ -426,7 +440,8 @@ impl Engine {
             }
         }
         for o in 0..self.outputs.len() {
-            let v = self.defuzzify(o, &state.levels, &mut state.cand);
+            self.fill_active(o, &state.levels, &mut state.active);
+            let v = self.defuzzify(o, &state.active, &mut state.cand, &mut state.lines);
             let spec = &self.def.outputs[o];
             state.outputs[o] = match v {
                 Some(v) => v,
@@ -457,29 +472,46 @@ impl Engine {
         Ok(&state.outputs)
     }
 
-    fn set<'a>(&'a self, o: usize, levels: &'a [f64]) -> Set<'a> {
+    /// The (term, level) pairs of output `o`'s consequents that fired.
+    fn fill_active(&self, o: usize, levels: &[f64], active: &mut Vec<(usize, f64)>) {
         let out = &self.outputs[o];
+        active.clear();
+        for (&t, &w) in out.slot_terms.iter().zip(&levels[out.slots.0..out.slots.1]) {
+            if w > 0.0 {
+                active.push((t, w));
+            }
+        }
+    }
+
+    fn set<'a>(&'a self, o: usize, active: &'a [(usize, f64)]) -> Set<'a> {
         let spec = &self.def.outputs[o];
         Set {
             lo: spec.min,
             hi: spec.max,
-            terms: &out.terms,
-            slot_terms: &out.slot_terms,
-            levels: &levels[out.slots.0..out.slots.1],
+            terms: &self.outputs[o].terms,
+            active,
             implication: self.def.implication,
             aggregation: spec.aggregation,
         }
     }
 
-    fn defuzzify(&self, o: usize, levels: &[f64], cand: &mut Vec<f64>) -> Option<f64> {
+    fn defuzzify(
+        &self,
+        o: usize,
+        active: &[(usize, f64)],
+        cand: &mut Vec<f64>,
+        lines: &mut [(f64, f64)],
+    ) -> Option<f64> {
         let spec = &self.def.outputs[o];
-        let set = self.set(o, levels);
+        if active.is_empty() {
+            return None;
+        }
         if spec.defuzzifier == Defuzzifier::WeightedAverage {
             let (mut num, mut den) = (0.0, 0.0);
             for (t, term) in self.outputs[o].terms.iter().enumerate() {
                 let mut level = 0.0;
-                for (&st, &w) in set.slot_terms.iter().zip(set.levels) {
-                    if st == t {
+                for &(at, w) in active {
+                    if at == t {
                         level = spec.aggregation.apply(level, w);
                     }
                 }
@@ -490,14 +522,12 @@ impl Engine {
             }
             return (den > 0.0).then(|| num / den);
         }
-        if set.levels.iter().all(|&w| w <= 0.0) {
-            return None;
-        }
+        let set = self.set(o, active);
         match spec.integration {
             Integration::Midpoint { resolution } => set.midpoint(spec.defuzzifier, resolution),
             Integration::Exact { tolerance } => {
                 if set.is_exact() {
-                    set.exact(spec.defuzzifier, cand)
+                    set.exact(spec.defuzzifier, cand, lines)
                 } else {
                     set.adaptive(spec.defuzzifier, cand, tolerance)
                 }
@@ -515,7 +545,7 @@ impl Engine {
         outputs: &mut [f64],
     ) -> Result<(), Error> {
         let (ni, no) = (self.num_inputs(), self.num_outputs());
-        if inputs.len() % ni != 0 {
+        if !inputs.len().is_multiple_of(ni) {
             return Err(Error::Arity {
                 what: "batch inputs (a whole number of rows)",
                 expected: inputs.len().div_ceil(ni) * ni,
@@ -550,17 +580,22 @@ impl Engine {
                 found: output,
             });
         }
-        let set = self.set(output, &state.levels);
+        let mut active = Vec::with_capacity(self.max_slots);
+        self.fill_active(output, &state.levels, &mut active);
+        let set = self.set(output, &active);
+        let mut lines = vec![(0.0, 0.0); active.len()];
         let mut cand = Vec::with_capacity(self.cand_capacity);
         set.candidates(&mut cand);
         let mut poly: Vec<[f64; 2]> = Vec::new();
         let mut push = |x: f64, y: f64| {
-            if poly.last() != Some(&[x, y]) {
-                poly.push([x, y]);
+            // Consecutive pieces meet at the same x; their ends may differ by rounding.
+            if poly.last().is_some_and(|l| l[0] == x && (l[1] - y).abs() <= 1e-12) {
+                return;
             }
+            poly.push([x, y]);
         };
         if set.is_exact() {
-            set.pieces(&cand, |x0, y0, x1, y1| {
+            set.pieces(&cand, &mut lines, |x0, y0, x1, y1| {
                 push(x0, y0);
                 push(x1, y1);
             });

@@ -134,8 +134,8 @@ fn numbers(v: &Value, path: &str, n: usize, what: &str) -> Result<Vec<f64>, Erro
     arr.iter().enumerate().map(|(i, x)| num(x, &format!("{path}[{i}]"))).collect()
 }
 
-fn named<'a, T>(
-    t: &'a Table,
+fn named<T>(
+    t: &Table,
     path: &str,
     key: &str,
     parse: impl Fn(&str) -> Option<T>,
@@ -235,12 +235,12 @@ fn variable(t: &Table, path: &str) -> Result<(String, String, f64, f64, Vec<Term
         let tt = tv.as_table().ok_or_else(|| wrong(&ipath, "a table", tv))?;
         let mut keys = vec!["name"];
         keys.extend_from_slice(SHAPE_KEYS);
-        only_keys(tt, &ipath, &keys)?;
         let tname = string(
             tt.get("name").ok_or_else(|| Error::def(join(&ipath, "name"), "missing key"))?,
             &join(&ipath, "name"),
         )?;
         let tpath = format!("{terms_path}[{tname}]");
+        only_keys(tt, &tpath, &keys)?;
         terms.push(Term { name: tname.to_string(), shape: shape(tt, &tpath)? });
     }
     Ok((base, name, r[0], r[1], terms))

@@ -281,6 +281,8 @@ mod tests {
     }
 
     #[test]
+    // Written as the paper writes them (max(min(...))), not as clamp.
+    #[allow(clippy::manual_clamp)]
     fn paper_ramps_match_equations_5_and_6() {
         let (a, b) = (0.05, 0.25);
         for i in -10..=40 {

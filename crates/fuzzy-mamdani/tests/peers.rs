@@ -1,5 +1,6 @@
 //! The paper's FIS against the peers' stored numbers (tests/data/paper_grid.csv, copied from
 //! ../shared/peers/fuzzy/reference_output.txt) and against a closed form.
+#![allow(clippy::unwrap_used, reason = "test helpers outside #[test] functions may unwrap")]
 
 use fuzzy_mamdani::{Engine, EngineDef, Integration};
 
