@@ -29,13 +29,21 @@ const R: [[f64; 2]; 2] = [[0.004, 0.0005], [0.0005, 0.002]];
 fn setup(landmarks: usize) -> (Ekf, Vec<Measurement>) {
     let mut rng = Pcg64::seed_from_u64(landmarks as u64);
     let config = EkfConfig { gate_nis: None, ..EkfConfig::default() };
-    let mut ekf = Ekf::new(config, Pose2::new(0.0, 0.0, 0.0), [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-5]])
-        .unwrap_or_else(|e| panic!("{e}"));
+    let mut ekf = Ekf::new(
+        config,
+        Pose2::new(0.0, 0.0, 0.0),
+        [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-5]],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     for id in 0..landmarks as u64 {
         if id % 10 == 0 {
             ekf.predict(Odometry::new(0.3, 0.0, 0.02)).unwrap_or_else(|e| panic!("{e}"));
         }
-        let m = Measurement { id, p_landmark_in_rover: [rng.random_range(2.0..8.0), rng.random_range(-2.0..2.0)], covariance: R };
+        let m = Measurement {
+            id,
+            p_landmark_in_rover: [rng.random_range(2.0..8.0), rng.random_range(-2.0..2.0)],
+            covariance: R,
+        };
         ekf.augment(&m).unwrap_or_else(|e| panic!("{e}"));
     }
     let pose = ekf.world_from_rover();
@@ -53,7 +61,10 @@ fn setup(landmarks: usize) -> (Ekf, Vec<Measurement>) {
 
 fn frame(c: &mut Criterion) {
     let mut group = c.benchmark_group("update_frame");
-    group.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
+    group
+        .sample_size(20)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4));
     for &landmarks in &MAP_SIZES {
         let (mut ekf, measurements) = setup(landmarks);
         // The covariance shrinks a little with every repetition of the same frame, but the cost
@@ -69,14 +80,18 @@ fn frame(c: &mut Criterion) {
     group.finish();
 
     let mut group = c.benchmark_group("update_x20");
-    group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(6));
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(6));
     let landmarks = 1000;
     let (mut ekf, measurements) = setup(landmarks);
     group.bench_with_input(BenchmarkId::from_parameter(landmarks), &measurements, |b, ms| {
         b.iter(|| {
             let mut total = 0.0;
             for m in ms {
-                total += ekf.update(black_box(m)).unwrap_or_else(|e| panic!("{e}")).nis.unwrap_or(0.0);
+                total +=
+                    ekf.update(black_box(m)).unwrap_or_else(|e| panic!("{e}")).nis.unwrap_or(0.0);
             }
             total
         })
@@ -87,7 +102,10 @@ fn frame(c: &mut Criterion) {
     let source = vec![1.0f64; n * n];
     let mut destination = vec![0.0f64; n * n];
     let mut group = c.benchmark_group("copy_covariance");
-    group.sample_size(20).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+    group
+        .sample_size(20)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
     group.throughput(Throughput::Bytes((n * n * std::mem::size_of::<f64>()) as u64));
     group.bench_function(BenchmarkId::from_parameter(1000), |b| {
         b.iter(|| {

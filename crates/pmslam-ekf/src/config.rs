@@ -59,8 +59,10 @@ impl OdometryNoise {
     pub fn covariance(&self, odometry: Odometry) -> Matrix3<f64> {
         let trans2 = odometry.forward_m.powi(2) + odometry.left_m.powi(2);
         let rot2 = odometry.turn_rad.powi(2);
-        let var_trans = self.trans_var_per_m2 * trans2 + self.trans_var_per_rad2 * rot2 + self.trans_floor_m2;
-        let var_rot = self.rot_var_per_rad2 * rot2 + self.rot_var_per_m2 * trans2 + self.rot_floor_rad2;
+        let var_trans =
+            self.trans_var_per_m2 * trans2 + self.trans_var_per_rad2 * rot2 + self.trans_floor_m2;
+        let var_rot =
+            self.rot_var_per_rad2 * rot2 + self.rot_var_per_m2 * trans2 + self.rot_floor_rad2;
         Matrix3::from_diagonal(&nalgebra::Vector3::new(var_trans, var_trans, var_rot))
     }
 
@@ -75,7 +77,11 @@ impl OdometryNoise {
         ];
         for (key, value) in fields {
             if !(value.is_finite() && value >= 0.0) {
-                return Err(EkfError::InvalidConfig { key, reason: "must be finite and >= 0", value });
+                return Err(EkfError::InvalidConfig {
+                    key,
+                    reason: "must be finite and >= 0",
+                    value,
+                });
             }
         }
         Ok(())
@@ -109,7 +115,11 @@ pub struct EkfConfig {
 
 impl Default for EkfConfig {
     fn default() -> Self {
-        Self { odometry_noise: OdometryNoise::default(), gate_nis: Some(GATE_CHI2_95_2DOF), prune: PrunePolicy::default() }
+        Self {
+            odometry_noise: OdometryNoise::default(),
+            gate_nis: Some(GATE_CHI2_95_2DOF),
+            prune: PrunePolicy::default(),
+        }
     }
 }
 
@@ -120,13 +130,25 @@ impl EkfConfig {
         if let Some(gate) = self.gate_nis
             && !(gate.is_finite() && gate > 0.0)
         {
-            return Err(EkfError::InvalidConfig { key: "gate_nis", reason: "must be finite and > 0", value: gate });
+            return Err(EkfError::InvalidConfig {
+                key: "gate_nis",
+                reason: "must be finite and > 0",
+                value: gate,
+            });
         }
         if self.prune.max_unseen_frames == Some(0) {
-            return Err(EkfError::InvalidConfig { key: "prune.max_unseen_frames", reason: "must be > 0", value: 0.0 });
+            return Err(EkfError::InvalidConfig {
+                key: "prune.max_unseen_frames",
+                reason: "must be > 0",
+                value: 0.0,
+            });
         }
         if self.prune.max_landmarks == Some(0) {
-            return Err(EkfError::InvalidConfig { key: "prune.max_landmarks", reason: "must be > 0", value: 0.0 });
+            return Err(EkfError::InvalidConfig {
+                key: "prune.max_landmarks",
+                reason: "must be > 0",
+                value: 0.0,
+            });
         }
         Ok(())
     }
@@ -150,15 +172,20 @@ mod tests {
         c.odometry_noise.rot_var_per_m2 = -1.0;
         let e = c.validate().unwrap_err().to_string();
         assert_eq!(e, "config odometry_noise.rot_var_per_m2: must be finite and >= 0, found -1");
-        let mut c = EkfConfig::default();
-        c.gate_nis = Some(f64::NAN);
+        let c = EkfConfig { gate_nis: Some(f64::NAN), ..EkfConfig::default() };
         assert!(c.validate().unwrap_err().to_string().starts_with("config gate_nis"));
-        let mut c = EkfConfig::default();
-        c.prune.max_landmarks = Some(0);
+        let c = EkfConfig {
+            prune: PrunePolicy { max_landmarks: Some(0), ..PrunePolicy::default() },
+            ..EkfConfig::default()
+        };
         assert!(c.validate().unwrap_err().to_string().starts_with("config prune.max_landmarks"));
-        let mut c = EkfConfig::default();
-        c.prune.max_unseen_frames = Some(0);
-        assert!(c.validate().unwrap_err().to_string().starts_with("config prune.max_unseen_frames"));
+        let c = EkfConfig {
+            prune: PrunePolicy { max_unseen_frames: Some(0), ..PrunePolicy::default() },
+            ..EkfConfig::default()
+        };
+        assert!(
+            c.validate().unwrap_err().to_string().starts_with("config prune.max_unseen_frames")
+        );
     }
 
     #[test]
@@ -168,7 +195,9 @@ mod tests {
         let moving = n.covariance(Odometry::new(1.0, 0.0, 0.1));
         assert_eq!(still[(0, 0)], n.trans_floor_m2);
         assert!((moving[(0, 0)] - (0.0025 + 1e-4 * 0.01 + 1e-8)).abs() < 1e-15);
-        assert!((moving[(2, 2)] - (0.0025 * 0.01 + 1f64.to_radians().powi(2) + 1e-8)).abs() < 1e-15);
+        assert!(
+            (moving[(2, 2)] - (0.0025 * 0.01 + 1f64.to_radians().powi(2) + 1e-8)).abs() < 1e-15
+        );
         assert_eq!(moving[(0, 1)], 0.0);
     }
 }

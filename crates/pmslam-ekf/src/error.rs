@@ -30,7 +30,9 @@ pub enum EkfError {
         value: f64,
     },
     /// A measurement covariance is not symmetric positive definite.
-    #[error("measurement of landmark {id}: covariance is not symmetric positive definite: {reason}")]
+    #[error(
+        "measurement of landmark {id}: covariance is not symmetric positive definite: {reason}"
+    )]
     MeasurementCovarianceNotPositiveDefinite {
         /// The landmark's track id.
         id: u64,

@@ -1,9 +1,9 @@
 //! The EKF-SLAM filter.
 
+use crate::EkfError;
 use crate::config::EkfConfig;
 use crate::lowrank;
 use crate::model::{self, Odometry, Pose2, wrap_angle};
-use crate::EkfError;
 use nalgebra::{DMatrix, DMatrixView, Matrix2, Matrix3, Vector2};
 use std::collections::HashMap;
 
@@ -122,7 +122,8 @@ struct CheckedMeasurement {
 fn check_measurement(m: &Measurement) -> Result<CheckedMeasurement, EkfError> {
     let id = m.id;
     const POINT_FIELDS: [&str; 2] = ["p_landmark_in_rover[0]", "p_landmark_in_rover[1]"];
-    const COV_FIELDS: [[&str; 2]; 2] = [["covariance[0][0]", "covariance[0][1]"], ["covariance[1][0]", "covariance[1][1]"]];
+    const COV_FIELDS: [[&str; 2]; 2] =
+        [["covariance[0][0]", "covariance[0][1]"], ["covariance[1][0]", "covariance[1][1]"]];
     for (field, &value) in POINT_FIELDS.iter().zip(&m.p_landmark_in_rover) {
         if !value.is_finite() {
             return Err(EkfError::NonFiniteMeasurement { id, field, value });
@@ -159,7 +160,11 @@ fn check_measurement(m: &Measurement) -> Result<CheckedMeasurement, EkfError> {
 }
 
 fn check_odometry(odometry: Odometry) -> Result<(), EkfError> {
-    for (field, value) in [("forward_m", odometry.forward_m), ("left_m", odometry.left_m), ("turn_rad", odometry.turn_rad)] {
+    for (field, value) in [
+        ("forward_m", odometry.forward_m),
+        ("left_m", odometry.left_m),
+        ("turn_rad", odometry.turn_rad),
+    ] {
         if !value.is_finite() {
             return Err(EkfError::NonFiniteOdometry { field, value });
         }
@@ -176,8 +181,9 @@ fn check_odometry(odometry: Odometry) -> Result<(), EkfError> {
 ///
 /// Cost per call, with n the state size: [`Ekf::predict`] O(n); [`Ekf::augment`] O(n)
 /// (amortised); [`Ekf::update_frame`] with m known measurements O(n·m²) for the small
-/// algebra plus one pass over the upper triangle of the covariance with a rank-2m update
-/// (≈ 2·m·n² flops) and one mirror pass; [`Ekf::prune`] O(n²) when it removes something.
+/// algebra plus one read and write of the covariance with a rank-2m update (≈ 2·m·n² flops,
+/// see the crate docs); [`Ekf::update`] one such pass with rank 2; [`Ekf::prune`] O(n²) when
+/// it removes something.
 #[derive(Debug, Clone)]
 pub struct Ekf {
     config: EkfConfig,
@@ -194,7 +200,11 @@ pub struct Ekf {
 impl Ekf {
     /// A filter with an empty map, the rover at `world_from_rover` with the 3x3 pose
     /// covariance `pose_covariance` (rows/columns x, y, heading; symmetric PSD, zero allowed).
-    pub fn new(config: EkfConfig, world_from_rover: Pose2, pose_covariance: [[f64; 3]; 3]) -> Result<Self, EkfError> {
+    pub fn new(
+        config: EkfConfig,
+        world_from_rover: Pose2,
+        pose_covariance: [[f64; 3]; 3],
+    ) -> Result<Self, EkfError> {
         let mean = [world_from_rover.x_m, world_from_rover.y_m, world_from_rover.heading_rad];
         let cov = DMatrix::from_fn(POSE_DIM, POSE_DIM, |i, j| pose_covariance[i][j]);
         Self::from_state(config, &mean, &cov, &[])
@@ -225,13 +235,22 @@ impl Ekf {
             return Err(EkfError::InvalidState(format!("mean[{i}] is not finite: {}", mean[i])));
         }
         if let Some(k) = covariance.iter().position(|v| !v.is_finite()) {
-            return Err(EkfError::InvalidState(format!("covariance[{}][{}] is not finite", k % n, k / n)));
+            return Err(EkfError::InvalidState(format!(
+                "covariance[{}][{}] is not finite",
+                k % n,
+                k / n
+            )));
         }
-        let scale = covariance.diagonal().iter().map(|v| v.abs()).sum::<f64>().max(f64::MIN_POSITIVE);
+        let scale =
+            covariance.diagonal().iter().map(|v| v.abs()).sum::<f64>().max(f64::MIN_POSITIVE);
         for j in 0..n {
             for i in 0..j {
-                if (covariance[(i, j)] - covariance[(j, i)]).abs() > INPUT_SYMMETRY_TOLERANCE * scale {
-                    return Err(EkfError::InvalidState(format!("covariance is not symmetric at [{i}][{j}]")));
+                if (covariance[(i, j)] - covariance[(j, i)]).abs()
+                    > INPUT_SYMMETRY_TOLERANCE * scale
+                {
+                    return Err(EkfError::InvalidState(format!(
+                        "covariance is not symmetric at [{i}][{j}]"
+                    )));
                 }
             }
         }
@@ -329,7 +348,10 @@ impl Ekf {
         let (a, b, d) = (self.cov[(0, 0)], self.cov[(0, 1)], self.cov[(1, 1)]);
         let half_sum = 0.5 * (a + d);
         let radius = (0.25 * (a - d) * (a - d) + b * b).sqrt();
-        PositionStd { sqrt_trace_m: (a + d).max(0.0).sqrt(), major_axis_m: (half_sum + radius).max(0.0).sqrt() }
+        PositionStd {
+            sqrt_trace_m: (a + d).max(0.0).sqrt(),
+            major_axis_m: (half_sum + radius).max(0.0).sqrt(),
+        }
     }
 
     fn state_index(&self, slot: usize) -> usize {
@@ -342,7 +364,8 @@ impl Ekf {
         check_odometry(odometry)?;
         let pose = self.world_from_rover();
         let (f_pose, f_odometry) = model::motion_jacobians(pose, odometry);
-        let q = f_odometry * self.config.odometry_noise.covariance(odometry) * f_odometry.transpose();
+        let q =
+            f_odometry * self.config.odometry_noise.covariance(odometry) * f_odometry.transpose();
         let next = model::motion(pose, odometry);
         self.mean[0] = next.x_m;
         self.mean[1] = next.y_m;
@@ -359,7 +382,8 @@ impl Ekf {
         }
         // Cross blocks: P_xl ← F_x P_xl, and its mirror P_lx.
         for j in POSE_DIM..n {
-            let column = nalgebra::Vector3::new(self.cov[(0, j)], self.cov[(1, j)], self.cov[(2, j)]);
+            let column =
+                nalgebra::Vector3::new(self.cov[(0, j)], self.cov[(1, j)], self.cov[(2, j)]);
             let rotated = f_pose * column;
             for i in 0..POSE_DIM {
                 self.cov[(i, j)] = rotated[i];
@@ -373,7 +397,8 @@ impl Ekf {
     /// Does not advance the frame index.
     pub fn update(&mut self, measurement: &Measurement) -> Result<MeasurementOutcome, EkfError> {
         let checked = check_measurement(measurement)?;
-        let slot = *self.slot_of.get(&checked.id).ok_or(EkfError::UnknownLandmark { id: checked.id })?;
+        let slot =
+            *self.slot_of.get(&checked.id).ok_or(EkfError::UnknownLandmark { id: checked.id })?;
         let results = self.update_sequential(&[(slot, checked)], 1.0)?;
         self.last_seen[slot] = self.frame;
         let (nis, accepted) = results[0];
@@ -408,7 +433,11 @@ impl Ekf {
         for m in &checked {
             match self.slot_of.get(&m.id) {
                 Some(&slot) => known.push((slot, *m)),
-                None => outcomes.push(MeasurementOutcome { id: m.id, status: MeasurementStatus::Unknown, nis: None }),
+                None => outcomes.push(MeasurementOutcome {
+                    id: m.id,
+                    status: MeasurementStatus::Unknown,
+                    nis: None,
+                }),
             }
         }
         let results = self.update_sequential(&known, gain_scale)?;
@@ -439,7 +468,11 @@ impl Ekf {
                     } else {
                         report.rejected += 1;
                     }
-                    report.outcomes.push(MeasurementOutcome { id: m.id, status: status_of(accepted), nis: Some(nis) });
+                    report.outcomes.push(MeasurementOutcome {
+                        id: m.id,
+                        status: status_of(accepted),
+                        nis: Some(nis),
+                    });
                 }
             } else if let Some(outcome) = unknown_iter.next() {
                 report.outcomes.push(outcome);
@@ -469,7 +502,8 @@ impl Ekf {
         self.reserve(n + LANDMARK_DIM);
         let a = n;
         for j in 0..n {
-            let column = nalgebra::Vector3::new(self.cov[(0, j)], self.cov[(1, j)], self.cov[(2, j)]);
+            let column =
+                nalgebra::Vector3::new(self.cov[(0, j)], self.cov[(1, j)], self.cov[(2, j)]);
             let row = g_pose * column;
             for r in 0..LANDMARK_DIM {
                 self.cov[(a + r, j)] = row[r];
@@ -497,7 +531,7 @@ impl Ekf {
             return;
         }
         let mut new_capacity = dim.max(capacity + capacity / 2).max(MIN_CAPACITY);
-        if new_capacity % CACHE_ALIAS_STRIDE == 0 {
+        if new_capacity.is_multiple_of(CACHE_ALIAS_STRIDE) {
             new_capacity += CAPACITY_PAD;
         }
         let n = self.mean.len();
@@ -529,7 +563,8 @@ impl Ekf {
         if !remove.iter().any(|&r| r) {
             return Vec::new();
         }
-        let removed: Vec<u64> = self.ids.iter().zip(&remove).filter(|&(_, &r)| r).map(|(&id, _)| id).collect();
+        let removed: Vec<u64> =
+            self.ids.iter().zip(&remove).filter(|&(_, &r)| r).map(|(&id, _)| id).collect();
         let keep_entries: Vec<usize> = (0..POSE_DIM)
             .chain((0..self.ids.len()).filter(|&s| !remove[s]).flat_map(|s| {
                 let a = POSE_DIM + LANDMARK_DIM * s;
@@ -569,7 +604,11 @@ impl Ekf {
     /// leaves the filter unchanged. The only error after the predict is
     /// [`EkfError::NumericalFailure`], which cannot happen with a PSD covariance and SPD
     /// measurement noise; the predicted state is then kept.
-    pub fn step(&mut self, odometry: Odometry, measurements: &[Measurement]) -> Result<FrameReport, EkfError> {
+    pub fn step(
+        &mut self,
+        odometry: Odometry,
+        measurements: &[Measurement],
+    ) -> Result<FrameReport, EkfError> {
         check_odometry(odometry)?;
         let checked = check_frame(measurements)?;
         self.predict(odometry)?;
@@ -588,32 +627,8 @@ impl Ekf {
     /// The sequential update of known measurements `(slot, measurement)`, with the covariance
     /// update deferred to one pass at the end. Returns `(nis, accepted)` per measurement.
     ///
-    /// # The Joseph form in O(n²)
-    ///
-    /// For measurement j with Jacobian H (non-zero only in the 3 pose columns and the 2 columns
-    /// of its landmark), `M = P Hᵀ` (n×2) is gathered from those 5 columns, `S = H M + R`
-    /// (2×2), and the gain is `K = M G` with `G = s·S⁻¹` (s = 1: the optimal gain). The Joseph
-    /// form expands, for any gain, using `H P = Mᵀ`:
-    ///
-    /// ```text
-    /// (I − KH) P (I − KH)ᵀ + K R Kᵀ = P − K Mᵀ − M Kᵀ + K (H P Hᵀ + R) Kᵀ
-    ///                               = P − K Mᵀ − M Kᵀ + K S Kᵀ
-    ///                               = P + M (G S Gᵀ − G − Gᵀ) Mᵀ
-    ///                               = P + (s² − 2s) M S⁻¹ Mᵀ
-    ///                               = P + σ W Wᵀ,   W = sqrt|s² − 2s| · M L⁻ᵀ,  S = L Lᵀ
-    /// ```
-    ///
-    /// with σ = sign(s² − 2s). It is the Joseph form, not the short form `P − K H P`: the two
-    /// agree only for the optimal gain, while this one is the exact covariance of the estimate
-    /// for whatever gain is used, which is why it stays correct (symmetric, PSD) with a
-    /// sub-optimal gain. No n×n matrix is formed: the update is the rank-2 term `σ W Wᵀ`.
-    ///
-    /// Within a frame the terms are not applied one by one: after j updates
-    /// `P_j = P₀ + σ Σ W_q W_qᵀ`, so the next `M = P_j Hᵀ = P₀ Hᵀ + σ Σ W_q (H W_q)ᵀ` costs
-    /// O(n·j), and the sum is added to `P₀` once at the end, as one rank-2m product over the
-    /// whole matrix: the covariance is read and written once per frame instead of once per
-    /// measurement. The result equals sequential Joseph updates, each linearised at the state
-    /// updated by the measurements before it.
+    /// The algebra (the Joseph form as `P + σ W Wᵀ`, and the deferred per-frame application)
+    /// is derived in the crate docs, section "The covariance update".
     fn update_sequential(
         &mut self,
         known: &[(usize, CheckedMeasurement)],
@@ -648,8 +663,16 @@ impl Ekf {
                 let cols: [&[f64]; 5] = columns.map(|k| &p0[k * ld..k * ld + n]);
                 for i in 0..n {
                     let p = [cols[0][i], cols[1][i], cols[2][i], cols[3][i], cols[4][i]];
-                    m0[i] = h[0][0] * p[0] + h[0][1] * p[1] + h[0][2] * p[2] + h[0][3] * p[3] + h[0][4] * p[4];
-                    m1[i] = h[1][0] * p[0] + h[1][1] * p[1] + h[1][2] * p[2] + h[1][3] * p[3] + h[1][4] * p[4];
+                    m0[i] = h[0][0] * p[0]
+                        + h[0][1] * p[1]
+                        + h[0][2] * p[2]
+                        + h[0][3] * p[3]
+                        + h[0][4] * p[4];
+                    m1[i] = h[1][0] * p[0]
+                        + h[1][1] * p[1]
+                        + h[1][2] * p[2]
+                        + h[1][3] * p[3]
+                        + h[1][4] * p[4];
                 }
             }
             // This frame's earlier updates: M += σ Σ_q W_q (H W_q)ᵀ.
@@ -657,7 +680,8 @@ impl Ekf {
                 let (wq0, wq1) = w_cols.as_slice()[2 * q * n..(2 * q + 2) * n].split_at(n);
                 // e[r][t] = (H W_q)[r, t]
                 let e = [0, 1].map(|r| {
-                    [wq0, wq1].map(|wt| (0..5).map(|k| h[r][k] * wt[columns[k]]).sum::<f64>() * sign)
+                    [wq0, wq1]
+                        .map(|wt| (0..5).map(|k| h[r][k] * wt[columns[k]]).sum::<f64>() * sign)
                 });
                 for i in 0..n {
                     m0[i] += wq0[i] * e[0][0] + wq1[i] * e[0][1];
@@ -700,7 +724,7 @@ impl Ekf {
             used += 1;
         }
         if used > 0 && sign != 0.0 {
-            lowrank::add_symmetric_rank_k(&mut self.cov, n, w_cols.columns(0, LANDMARK_DIM * used), sign);
+            lowrank::add_symmetric_rank_k(&mut self.cov, n, &w_cols, LANDMARK_DIM * used, sign);
         }
         self.mean = mean;
         Ok(results)

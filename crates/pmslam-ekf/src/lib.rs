@@ -39,6 +39,37 @@
 //! # Ok::<(), pmslam_ekf::EkfError>(())
 //! ```
 //!
+//! # The covariance update: the Joseph form in O(n²)
+//!
+//! For one measurement the Jacobian H (2×n) is non-zero only in the 3 pose columns and the 2
+//! columns of the landmark, so `M = P Hᵀ` (n×2) is gathered from those 5 columns of P,
+//! `S = H M + R` (2×2), and the gain is `K = M G` with `G = s·S⁻¹` (s = 1: the optimal gain;
+//! other s only through the testing aid [`Ekf::update_frame_with_gain_scale`]). Using
+//! `H P = Mᵀ`, the Joseph form expands, for any gain K, into
+//!
+//! ```text
+//! (I − KH) P (I − KH)ᵀ + K R Kᵀ = P − K Mᵀ − M Kᵀ + K (H P Hᵀ + R) Kᵀ
+//!                               = P − K Mᵀ − M Kᵀ + K S Kᵀ
+//!                               = P + M (G S Gᵀ − G − Gᵀ) Mᵀ        (K = M G)
+//!                               = P + (s² − 2s) M S⁻¹ Mᵀ
+//!                               = P + σ W Wᵀ,  W = sqrt|s² − 2s| · M L⁻ᵀ,  S = L Lᵀ,  σ = sign(s² − 2s)
+//! ```
+//!
+//! This *is* the Joseph form, algebraically, not the short form `P − K H P`: the two agree only
+//! for the optimal gain, while the Joseph form is the exact covariance of the estimate for
+//! whatever gain is applied. That is why it stays right with a sub-optimal gain (the
+//! `covariance_health` tests run 10 000 steps at half the optimal gain and check symmetry, PSD
+//! and the NEES). No n×n temporary is formed: each measurement adds the rank-2 term `σ W Wᵀ`.
+//!
+//! Within a frame, the rank-2 terms are not applied one at a time: after j updates
+//! `P_j = P₀ + σ Σ W_q W_qᵀ`, so the next `M = P_j Hᵀ = P₀ Hᵀ + σ Σ W_q (H W_q)ᵀ` costs O(n·j),
+//! and the whole sum is added to P₀ once, at the end of the frame, as one rank-2m product
+//! (cache-blocked, SIMD, upper tiles computed and copied transposed below the diagonal, so P
+//! stays exactly symmetric). The result equals m sequential Joseph updates, each linearised at
+//! the state updated by the measurements before it (checked against a dense textbook
+//! implementation in `tests/dense_reference.rs`), but P is read and written once per frame
+//! rather than once per measurement: O(n²) per frame plus ≈ 2·m·n² flops.
+//!
 //! Start from [`Ekf`] and [`EkfConfig`]; the models and their Jacobians are in [`model`], the
 //! chi-square functions for gates and consistency bounds in [`stats`].
 #![deny(missing_docs)]
@@ -53,7 +84,7 @@ pub mod stats;
 pub use config::{EkfConfig, GATE_CHI2_95_2DOF, OdometryNoise, PrunePolicy};
 pub use error::EkfError;
 pub use filter::{
-    Ekf, FrameReport, LANDMARK_DIM, MEASUREMENT_DOF, Measurement, MeasurementOutcome, MeasurementStatus, POSE_DIM,
-    PositionStd,
+    Ekf, FrameReport, LANDMARK_DIM, MEASUREMENT_DOF, Measurement, MeasurementOutcome,
+    MeasurementStatus, POSE_DIM, PositionStd,
 };
 pub use model::{Odometry, Pose2};

@@ -1,25 +1,127 @@
 //! The one O(n²) kernel of the update: `P ← P + σ W Wᵀ` for an n×r factor W (r = 2 per
-//! accepted measurement), σ = ±1, over the whole active block.
+//! accepted measurement), σ = ±1, over the whole active block, keeping `P` exactly symmetric.
 //!
-//! The result is exactly symmetric without a mirror pass: element (i, j) is
-//! `P_ij + σ Σ_k W_ik W_jk` and element (j, i) is `P_ji + σ Σ_k W_jk W_ik`; the products are
-//! equal (multiplication commutes, also inside a fused multiply-add), and the matrix multiply
-//! accumulates over k in the same order for every element, so the two sums are bit-identical
-//! when `P_ij = P_ji`. (Tests assert exact symmetry, including at the benchmark's size.)
-//! Computing the lower triangle by arithmetic is cheaper than copying it: the update is bound by
-//! memory traffic, and a mirror pass costs one more strided read and write of half the matrix.
+//! Exact symmetry comes from two facts. (1) Element (i, j) is `P_ij + σ Σ_k W_ik W_jk` and
+//! element (j, i) is `P_ji + σ Σ_k W_jk W_ik`: the products are equal (multiplication commutes,
+//! also inside a fused multiply-add), so any kernel that accumulates over k in the same order for
+//! every element gives bit-identical results for the two when `P_ij = P_ji`; that is how the
+//! diagonal tiles and the small-rank loop are computed. (2) Off-diagonal tiles are computed once,
+//! above the diagonal, and copied transposed below it while they are still in cache. Tests assert
+//! exact symmetry, including at the benchmark's size.
+//!
+//! Cost: the update is bound by memory traffic (P is read and written once) and by r·n² flops;
+//! computing only the upper tiles halves the flops, and the transposed copy comes from L2.
 
-use nalgebra::{DMatrix, DMatrixView};
+use nalgebra::DMatrix;
 
-/// `cov[..n, ..n] += sign · w wᵀ`. `cov` is the capacity buffer (its leading dimension may
-/// exceed `n`); `w` is n×r. Uses `matrixmultiply` (SIMD, cache-blocked) through nalgebra's
-/// `gemm` once r > 5, nalgebra's column-by-column axpy below that.
-pub(crate) fn add_symmetric_rank_k(cov: &mut DMatrix<f64>, n: usize, w: DMatrixView<'_, f64>, sign: f64) {
-    if n == 0 || w.ncols() == 0 {
+/// Side of the square tiles handed to the matrix multiply: a 256×256 f64 tile (512 KiB) stays
+/// in the 2 MiB L2 between its update and its transposed copy, and is large enough for
+/// `matrixmultiply`'s packing to pay off.
+const TILE: usize = 256;
+/// Ranks up to this use the streaming loop (nalgebra's gemm only switches to `matrixmultiply`
+/// above 5 columns, and its fallback is slower than one fused pass).
+const STREAMING_MAX_RANK: usize = 4;
+/// Side of the sub-blocks of the transposed copy: a 32×32 block of the source (8 KiB) stays in
+/// L1 while it is written out.
+const TRANSPOSE_BLOCK: usize = 32;
+
+/// `cov[..n, ..n] += sign · w wᵀ` with the first `r` columns of `w` (n rows). `cov` is the
+/// capacity buffer (its leading dimension may exceed `n`).
+pub(crate) fn add_symmetric_rank_k(
+    cov: &mut DMatrix<f64>,
+    n: usize,
+    w: &DMatrix<f64>,
+    r: usize,
+    sign: f64,
+) {
+    debug_assert!(w.nrows() == n && r <= w.ncols());
+    if n == 0 || r == 0 {
         return;
     }
+    if r <= STREAMING_MAX_RANK {
+        streaming(cov, n, w, r, sign);
+        return;
+    }
+    let w = w.columns(0, r);
     // r×n copy of w so the right factor is a plain matrix (an n×2-per-measurement temporary,
     // never n×n).
     let w_t = w.transpose();
-    cov.view_mut((0, 0), (n, n)).gemm(sign, &w, &w_t, 1.0);
+    let mut jb = 0;
+    while jb < n {
+        let wj = TILE.min(n - jb);
+        let mut ib = 0;
+        while ib <= jb {
+            let wi = TILE.min(n - ib);
+            cov.view_mut((ib, jb), (wi, wj)).gemm(sign, &w.rows(ib, wi), &w_t.columns(jb, wj), 1.0);
+            if ib != jb {
+                copy_transposed(cov, (ib, jb), (wi, wj));
+            }
+            ib += wi;
+        }
+        jb += wj;
+    }
+}
+
+/// One pass over all n² entries for a small rank: column j gets `σ Σ_k w[:, k] w[j, k]`, summed
+/// over k in the same order for every entry.
+fn streaming(cov: &mut DMatrix<f64>, n: usize, w: &DMatrix<f64>, r: usize, sign: f64) {
+    let ld = cov.nrows();
+    let columns: Vec<&[f64]> = w.as_slice().chunks_exact(n).take(r).collect();
+    let data = cov.as_mut_slice();
+    for j in 0..n {
+        let column = &mut data[j * ld..j * ld + n];
+        match r {
+            1 => {
+                let a = sign * columns[0][j];
+                for (c, &w0) in column.iter_mut().zip(columns[0]) {
+                    *c += w0 * a;
+                }
+            }
+            2 => {
+                let (w0, w1) = (columns[0], columns[1]);
+                let (a0, a1) = (w0[j], w1[j]);
+                for ((c, &x0), &x1) in column.iter_mut().zip(w0).zip(w1) {
+                    // Same expression for (i, j) and (j, i): products commute, sum in k order.
+                    *c += sign * (x0 * a0 + x1 * a1);
+                }
+            }
+            _ => {
+                for (i, c) in column.iter_mut().enumerate() {
+                    let mut sum = 0.0;
+                    for wk in &columns {
+                        sum += wk[i] * wk[j];
+                    }
+                    *c += sign * sum;
+                }
+            }
+        }
+    }
+}
+
+/// Writes the transpose of the block at `(row, col)` of size `(rows, cols)` (above the
+/// diagonal) to the mirrored block at `(col, row)`.
+fn copy_transposed(
+    cov: &mut DMatrix<f64>,
+    (row, col): (usize, usize),
+    (rows, cols): (usize, usize),
+) {
+    let ld = cov.nrows();
+    let data = cov.as_mut_slice();
+    let mut bi = 0;
+    while bi < rows {
+        let bi_end = (bi + TRANSPOSE_BLOCK).min(rows);
+        let mut bj = 0;
+        while bj < cols {
+            let bj_end = (bj + TRANSPOSE_BLOCK).min(cols);
+            for x in bi..bi_end {
+                // Destination column row + x, rows col + bj .. col + bj_end (contiguous).
+                let dst_col = row + x;
+                for y in bj..bj_end {
+                    data[(col + y) + dst_col * ld] = data[(row + x) + (col + y) * ld];
+                }
+            }
+            bj = bj_end;
+        }
+        bi = bi_end;
+    }
 }

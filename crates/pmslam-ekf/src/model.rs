@@ -62,7 +62,10 @@ pub fn motion(world_from_rover: Pose2, odometry: Odometry) -> Pose2 {
 
 /// Jacobians of [`motion`]: with respect to the pose (`F_x`) and to the odometry (`F_u`), both
 /// with rows and columns ordered (x, y, heading) and (forward, left, turn).
-pub fn motion_jacobians(world_from_rover: Pose2, odometry: Odometry) -> (Matrix3<f64>, Matrix3<f64>) {
+pub fn motion_jacobians(
+    world_from_rover: Pose2,
+    odometry: Odometry,
+) -> (Matrix3<f64>, Matrix3<f64>) {
     let (s, c) = world_from_rover.heading_rad.sin_cos();
     let (dx, dy) = (odometry.forward_m, odometry.left_m);
     #[rustfmt::skip]
@@ -110,7 +113,10 @@ pub fn observe_jacobians(
 }
 
 /// The inverse observation model used to augment the map: `world_from_rover * p_in_rover`.
-pub fn landmark_in_world(world_from_rover: Pose2, p_landmark_in_rover: Vector2<f64>) -> Vector2<f64> {
+pub fn landmark_in_world(
+    world_from_rover: Pose2,
+    p_landmark_in_rover: Vector2<f64>,
+) -> Vector2<f64> {
     let (s, c) = world_from_rover.heading_rad.sin_cos();
     let (u, v) = (p_landmark_in_rover.x, p_landmark_in_rover.y);
     Vector2::new(world_from_rover.x_m + c * u - s * v, world_from_rover.y_m + s * u + c * v)
@@ -165,7 +171,8 @@ mod tests {
     #[test]
     fn motion_jacobians_match_finite_differences() {
         for (pose, odo, _) in cases() {
-            let (f_pose, f_odo) = motion_jacobians(pose_from(pose), Odometry::new(odo[0], odo[1], odo[2]));
+            let (f_pose, f_odo) =
+                motion_jacobians(pose_from(pose), Odometry::new(odo[0], odo[1], odo[2]));
             for k in 0..3 {
                 let (mut plus, mut minus) = (pose, pose);
                 plus[k] += FD_STEP;
@@ -173,7 +180,10 @@ mod tests {
                 let o = Odometry::new(odo[0], odo[1], odo[2]);
                 let d = pose_diff(motion(pose_from(plus), o), motion(pose_from(minus), o));
                 for (r, dr) in d.iter().enumerate() {
-                    assert!((dr / (2.0 * FD_STEP) - f_pose[(r, k)]).abs() < FD_TOLERANCE, "F_x[{r},{k}]");
+                    assert!(
+                        (dr / (2.0 * FD_STEP) - f_pose[(r, k)]).abs() < FD_TOLERANCE,
+                        "F_x[{r},{k}]"
+                    );
                 }
                 let (mut plus, mut minus) = (odo, odo);
                 plus[k] += FD_STEP;
@@ -184,7 +194,10 @@ mod tests {
                     motion(p, Odometry::new(minus[0], minus[1], minus[2])),
                 );
                 for (r, dr) in d.iter().enumerate() {
-                    assert!((dr / (2.0 * FD_STEP) - f_odo[(r, k)]).abs() < FD_TOLERANCE, "F_u[{r},{k}]");
+                    assert!(
+                        (dr / (2.0 * FD_STEP) - f_odo[(r, k)]).abs() < FD_TOLERANCE,
+                        "F_u[{r},{k}]"
+                    );
                 }
             }
         }
@@ -199,7 +212,8 @@ mod tests {
                 let (mut plus, mut minus) = (pose, pose);
                 plus[k] += FD_STEP;
                 minus[k] -= FD_STEP;
-                let d = (observe(pose_from(plus), l) - observe(pose_from(minus), l)) / (2.0 * FD_STEP);
+                let d =
+                    (observe(pose_from(plus), l) - observe(pose_from(minus), l)) / (2.0 * FD_STEP);
                 for r in 0..2 {
                     assert!((d[r] - h_pose[(r, k)]).abs() < FD_TOLERANCE, "H_x[{r},{k}]");
                 }
@@ -228,7 +242,8 @@ mod tests {
                 let (mut plus, mut minus) = (pose, pose);
                 plus[k] += FD_STEP;
                 minus[k] -= FD_STEP;
-                let d = (landmark_in_world(pose_from(plus), z) - landmark_in_world(pose_from(minus), z))
+                let d = (landmark_in_world(pose_from(plus), z)
+                    - landmark_in_world(pose_from(minus), z))
                     / (2.0 * FD_STEP);
                 for r in 0..2 {
                     assert!((d[r] - g_pose[(r, k)]).abs() < FD_TOLERANCE, "G_x[{r},{k}]");
@@ -237,7 +252,8 @@ mod tests {
             for k in 0..2 {
                 let mut e = Vector2::zeros();
                 e[k] = FD_STEP;
-                let d = (landmark_in_world(p, z + e) - landmark_in_world(p, z - e)) / (2.0 * FD_STEP);
+                let d =
+                    (landmark_in_world(p, z + e) - landmark_in_world(p, z - e)) / (2.0 * FD_STEP);
                 for r in 0..2 {
                     assert!((d[r] - g_z[(r, k)]).abs() < FD_TOLERANCE, "G_z[{r},{k}]");
                 }
@@ -247,7 +263,9 @@ mod tests {
 
     #[test]
     fn wrap_angle_lands_in_half_open_interval() {
-        for (input, expected) in [(PI, PI), (-PI, PI), (3.0 * PI, PI), (0.5, 0.5), (-0.5, -0.5), (TAU + 0.25, 0.25)] {
+        for (input, expected) in
+            [(PI, PI), (-PI, PI), (3.0 * PI, PI), (0.5, 0.5), (-0.5, -0.5), (TAU + 0.25, 0.25)]
+        {
             assert!((wrap_angle(input) - expected).abs() < 1e-12, "{input}");
         }
         assert!(wrap_angle(f64::NAN).is_nan());

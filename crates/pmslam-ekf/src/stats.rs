@@ -94,7 +94,10 @@ fn check_dof(function: &'static str, dof: f64) -> Result<(), EkfError> {
     if dof.is_finite() && dof > 0.0 {
         Ok(())
     } else {
-        Err(EkfError::InvalidArgument { function, reason: format!("dof must be finite and > 0, found {dof}") })
+        Err(EkfError::InvalidArgument {
+            function,
+            reason: format!("dof must be finite and > 0, found {dof}"),
+        })
     }
 }
 
@@ -102,7 +105,10 @@ fn check_dof(function: &'static str, dof: f64) -> Result<(), EkfError> {
 pub fn chi_square_cdf(x: f64, dof: f64) -> Result<f64, EkfError> {
     check_dof("chi_square_cdf", dof)?;
     if x.is_nan() {
-        return Err(EkfError::InvalidArgument { function: "chi_square_cdf", reason: "x is NaN".into() });
+        return Err(EkfError::InvalidArgument {
+            function: "chi_square_cdf",
+            reason: "x is NaN".into(),
+        });
     }
     if x == f64::INFINITY {
         return Ok(1.0);
@@ -118,7 +124,10 @@ pub fn chi_square_quantile(p: f64, dof: f64) -> Result<f64, EkfError> {
     const NAME: &str = "chi_square_quantile";
     check_dof(NAME, dof)?;
     if !(p > 0.0 && p < 1.0) {
-        return Err(EkfError::InvalidArgument { function: NAME, reason: format!("p must lie in (0, 1), found {p}") });
+        return Err(EkfError::InvalidArgument {
+            function: NAME,
+            reason: format!("p must lie in (0, 1), found {p}"),
+        });
     }
     let a = 0.5 * dof;
     let ln_norm = ln_gamma(a) + a * 2f64.ln();
@@ -138,8 +147,11 @@ pub fn chi_square_quantile(p: f64, dof: f64) -> Result<f64, EkfError> {
         // pdf of χ²(k): x^{k/2−1} e^{−x/2} / (2^{k/2} Γ(k/2)).
         let pdf = ((a - 1.0) * x.ln() - 0.5 * x - ln_norm).exp();
         let newton = x - f / pdf;
-        let next = if newton.is_finite() && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-        if (next - x).abs() <= QUANTILE_RELATIVE_TOLERANCE * x.abs() || hi - lo <= QUANTILE_RELATIVE_TOLERANCE * hi {
+        let next =
+            if newton.is_finite() && newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if (next - x).abs() <= QUANTILE_RELATIVE_TOLERANCE * x.abs()
+            || hi - lo <= QUANTILE_RELATIVE_TOLERANCE * hi
+        {
             return Ok(next);
         }
         x = next;
@@ -149,11 +161,17 @@ pub fn chi_square_quantile(p: f64, dof: f64) -> Result<f64, EkfError> {
 
 /// The two-sided `confidence` interval of the mean of `count` independent χ²(`dof`) values:
 /// `[q((1−c)/2, count·dof), q((1+c)/2, count·dof)] / count`.
-pub fn mean_chi_square_bounds(confidence: f64, dof: f64, count: usize) -> Result<(f64, f64), EkfError> {
+pub fn mean_chi_square_bounds(
+    confidence: f64,
+    dof: f64,
+    count: usize,
+) -> Result<(f64, f64), EkfError> {
     if !(confidence > 0.0 && confidence < 1.0) || count == 0 {
         return Err(EkfError::InvalidArgument {
             function: "mean_chi_square_bounds",
-            reason: format!("confidence must lie in (0, 1) and count be > 0, found {confidence} and {count}"),
+            reason: format!(
+                "confidence must lie in (0, 1) and count be > 0, found {confidence} and {count}"
+            ),
         });
     }
     let total = dof * count as f64;

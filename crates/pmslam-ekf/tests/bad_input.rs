@@ -1,5 +1,11 @@
 //! Every bad input is a clear error and leaves the filter bit-identical.
 
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "test helpers outside #[test] functions may unwrap"
+)]
+
 use pmslam_ekf::{Ekf, EkfConfig, EkfError, Measurement, Odometry, Pose2, PrunePolicy};
 
 /// Everything observable about a filter, with floats as bit patterns (so −0.0 ≠ 0.0 and any
@@ -31,10 +37,18 @@ fn good(id: u64, x: f64, y: f64) -> Measurement {
 
 /// A filter that has run a few frames, with landmarks 1..=4 in the map.
 fn filter() -> Ekf {
-    let mut ekf = Ekf::new(EkfConfig::default(), Pose2::new(1.0, 2.0, 0.3), [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-5]])
-        .unwrap();
+    let mut ekf = Ekf::new(
+        EkfConfig::default(),
+        Pose2::new(1.0, 2.0, 0.3),
+        [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-5]],
+    )
+    .unwrap();
     ekf.step(Odometry::new(0.4, 0.0, 0.04), &[good(1, 3.0, 1.0), good(2, 5.0, -1.0)]).unwrap();
-    ekf.step(Odometry::new(0.4, 0.0, 0.04), &[good(1, 2.6, 0.9), good(3, 4.0, 0.5), good(4, 6.0, 0.0)]).unwrap();
+    ekf.step(
+        Odometry::new(0.4, 0.0, 0.04),
+        &[good(1, 2.6, 0.9), good(3, 4.0, 0.5), good(4, 6.0, 0.0)],
+    )
+    .unwrap();
     ekf
 }
 
@@ -47,7 +61,10 @@ fn check(call: impl FnOnce(&mut Ekf) -> Result<(), EkfError>, needle: &str) {
     let message = error.to_string();
     assert!(message.contains(needle), "message {message:?} lacks {needle:?}");
     // House style: starts in lower case, no trailing period.
-    assert!(message.starts_with(|c: char| c.is_lowercase()) && !message.ends_with('.'), "style: {message}");
+    assert!(
+        message.starts_with(|c: char| c.is_lowercase()) && !message.ends_with('.'),
+        "style: {message}"
+    );
     assert_eq!(snapshot(&ekf), before, "state changed after: {message}");
 }
 
@@ -57,31 +74,72 @@ fn with_cov(id: u64, covariance: [[f64; 2]; 2]) -> Measurement {
 
 #[test]
 fn non_finite_odometry() {
-    check(|e| e.predict(Odometry::new(f64::NAN, 0.0, 0.0)), "odometry forward_m is not finite: NaN");
-    check(|e| e.predict(Odometry::new(0.1, f64::INFINITY, 0.0)), "odometry left_m is not finite: inf");
-    check(|e| e.step(Odometry::new(0.1, 0.0, f64::NEG_INFINITY), &[good(1, 2.0, 1.0)]).map(drop), "turn_rad");
+    check(
+        |e| e.predict(Odometry::new(f64::NAN, 0.0, 0.0)),
+        "odometry forward_m is not finite: NaN",
+    );
+    check(
+        |e| e.predict(Odometry::new(0.1, f64::INFINITY, 0.0)),
+        "odometry left_m is not finite: inf",
+    );
+    check(
+        |e| e.step(Odometry::new(0.1, 0.0, f64::NEG_INFINITY), &[good(1, 2.0, 1.0)]).map(drop),
+        "turn_rad",
+    );
 }
 
 #[test]
 fn non_finite_measurement() {
-    check(|e| e.update(&good(1, f64::NAN, 0.0)).map(drop), "measurement of landmark 1: p_landmark_in_rover[0] is not finite");
+    check(
+        |e| e.update(&good(1, f64::NAN, 0.0)).map(drop),
+        "measurement of landmark 1: p_landmark_in_rover[0] is not finite",
+    );
     check(|e| e.augment(&good(9, 1.0, f64::INFINITY)), "landmark 9: p_landmark_in_rover[1]");
-    check(|e| e.update(&with_cov(2, [[0.01, f64::NAN], [0.0, 0.01]])).map(drop), "landmark 2: covariance[0][1] is not finite");
+    check(
+        |e| e.update(&with_cov(2, [[0.01, f64::NAN], [0.0, 0.01]])).map(drop),
+        "landmark 2: covariance[0][1] is not finite",
+    );
     // The bad one is last: the two good ones before it must not have been applied.
     check(
-        |e| e.update_frame(&[good(1, 2.2, 0.8), good(3, 3.6, 0.4), good(4, f64::NAN, 0.0)]).map(drop),
+        |e| {
+            e.update_frame(&[good(1, 2.2, 0.8), good(3, 3.6, 0.4), good(4, f64::NAN, 0.0)])
+                .map(drop)
+        },
         "landmark 4: p_landmark_in_rover[0]",
     );
-    check(|e| e.step(Odometry::new(0.4, 0.0, 0.0), &[good(1, 2.0, 1.0), good(8, 1.0, f64::NAN)]).map(drop), "landmark 8");
+    check(
+        |e| {
+            e.step(Odometry::new(0.4, 0.0, 0.0), &[good(1, 2.0, 1.0), good(8, 1.0, f64::NAN)])
+                .map(drop)
+        },
+        "landmark 8",
+    );
 }
 
 #[test]
 fn covariance_not_symmetric_positive_definite() {
-    check(|e| e.update(&with_cov(1, [[0.01, 0.003], [0.0, 0.01]])).map(drop), "landmark 1: covariance is not symmetric positive definite");
-    check(|e| e.update(&with_cov(1, [[-0.01, 0.0], [0.0, 0.01]])).map(drop), "landmark 1: covariance is not symmetric positive definite");
-    check(|e| e.augment(&with_cov(9, [[0.01, 0.02], [0.02, 0.01]])), "landmark 9: covariance is not symmetric positive definite");
-    check(|e| e.augment(&with_cov(9, [[0.0, 0.0], [0.0, 0.0]])), "landmark 9: covariance is not symmetric positive definite");
-    check(|e| e.update_frame(&[good(1, 2.2, 0.8), with_cov(3, [[0.01, 0.0], [0.0, -1e-9]])]).map(drop), "landmark 3");
+    check(
+        |e| e.update(&with_cov(1, [[0.01, 0.003], [0.0, 0.01]])).map(drop),
+        "landmark 1: covariance is not symmetric positive definite",
+    );
+    check(
+        |e| e.update(&with_cov(1, [[-0.01, 0.0], [0.0, 0.01]])).map(drop),
+        "landmark 1: covariance is not symmetric positive definite",
+    );
+    check(
+        |e| e.augment(&with_cov(9, [[0.01, 0.02], [0.02, 0.01]])),
+        "landmark 9: covariance is not symmetric positive definite",
+    );
+    check(
+        |e| e.augment(&with_cov(9, [[0.0, 0.0], [0.0, 0.0]])),
+        "landmark 9: covariance is not symmetric positive definite",
+    );
+    check(
+        |e| {
+            e.update_frame(&[good(1, 2.2, 0.8), with_cov(3, [[0.01, 0.0], [0.0, -1e-9]])]).map(drop)
+        },
+        "landmark 3",
+    );
 }
 
 #[test]
@@ -92,13 +150,22 @@ fn unknown_landmark() {
 #[test]
 fn duplicate_augment_and_duplicate_measurement() {
     check(|e| e.augment(&good(3, 2.0, 0.0)), "landmark 3 is already in the map");
-    check(|e| e.update_frame(&[good(1, 2.2, 0.8), good(1, 2.2, 0.8)]).map(drop), "landmark 1 is measured more than once");
-    check(|e| e.step(Odometry::new(0.4, 0.0, 0.0), &[good(5, 2.2, 0.8), good(5, 2.2, 0.8)]).map(drop), "landmark 5");
+    check(
+        |e| e.update_frame(&[good(1, 2.2, 0.8), good(1, 2.2, 0.8)]).map(drop),
+        "landmark 1 is measured more than once",
+    );
+    check(
+        |e| e.step(Odometry::new(0.4, 0.0, 0.0), &[good(5, 2.2, 0.8), good(5, 2.2, 0.8)]).map(drop),
+        "landmark 5",
+    );
 }
 
 #[test]
 fn bad_gain_scale_and_bad_state() {
-    check(|e| e.update_frame_with_gain_scale(&[good(1, 2.2, 0.8)], f64::NAN).map(drop), "gain scale is not finite");
+    check(
+        |e| e.update_frame_with_gain_scale(&[good(1, 2.2, 0.8)], f64::NAN).map(drop),
+        "gain scale is not finite",
+    );
     let cov = nalgebra::DMatrix::<f64>::identity(5, 5);
     let err = Ekf::from_state(EkfConfig::default(), &[0.0; 5], &cov, &[3, 3]).unwrap_err();
     assert!(err.to_string().contains("need a mean of length 7"), "{err}");
@@ -111,7 +178,10 @@ fn bad_gain_scale_and_bad_state() {
     let cov7 = nalgebra::DMatrix::<f64>::identity(7, 7);
     let err = Ekf::from_state(EkfConfig::default(), &[0.0; 7], &cov7, &[3, 3]).unwrap_err();
     assert_eq!(err, EkfError::DuplicateLandmark { id: 3 });
-    let config = EkfConfig { prune: PrunePolicy { max_unseen_frames: Some(0), max_landmarks: None }, ..EkfConfig::default() };
+    let config = EkfConfig {
+        prune: PrunePolicy { max_unseen_frames: Some(0), max_landmarks: None },
+        ..EkfConfig::default()
+    };
     assert!(Ekf::new(config, Pose2::new(0.0, 0.0, 0.0), [[0.0; 3]; 3]).is_err());
 }
 

@@ -5,6 +5,12 @@
 //! Writes a plot-ready CSV to `$CARGO_TARGET_TMPDIR/pmslam-ekf-consistency.csv`: per step, run
 //! 0's pose error with its ±3σ, and the Monte Carlo average NEES and NIS with their 95 % bounds.
 
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "test helpers outside #[test] functions may unwrap"
+)]
+
 use nalgebra::{Matrix2, Vector2, Vector3};
 use pmslam_ekf::model::{motion, observe, wrap_angle};
 use pmslam_ekf::stats::mean_chi_square_bounds;
@@ -62,7 +68,10 @@ fn measurement_covariance(p_in_rover: Vector2<f64>) -> Matrix2<f64> {
 
 fn in_footprint(p: Vector2<f64>) -> bool {
     let range = p.norm();
-    p.x > 0.0 && range >= FOOTPRINT_RANGE_M.0 && range <= FOOTPRINT_RANGE_M.1 && p.y.atan2(p.x).abs() <= FOOTPRINT_HALF_ANGLE_RAD
+    p.x > 0.0
+        && range >= FOOTPRINT_RANGE_M.0
+        && range <= FOOTPRINT_RANGE_M.1
+        && p.y.atan2(p.x).abs() <= FOOTPRINT_HALF_ANGLE_RAD
 }
 
 fn gaussian2(rng: &mut Pcg64, cov: &Matrix2<f64>) -> Vector2<f64> {
@@ -157,14 +166,20 @@ fn simulate(run_seed: u64, filter_r_scale: f64, gate_nis: Option<f64>) -> Tally 
             let nees = (error.transpose() * p.try_inverse().unwrap() * error)[(0, 0)];
             tally.nees_sum[step] += nees;
             if run == 0 {
-                tally.run0.push(([error.x, error.y, error.z], [p[(0, 0)].sqrt(), p[(1, 1)].sqrt(), p[(2, 2)].sqrt()]));
+                tally.run0.push((
+                    [error.x, error.y, error.z],
+                    [p[(0, 0)].sqrt(), p[(1, 1)].sqrt(), p[(2, 2)].sqrt()],
+                ));
             }
         }
         // Sanity of the map itself: every landmark ends within 2.5 m of its truth (the largest
         // position 3σ seen is ~0.3 m; this only catches a map gone wrong).
         for &id in ekf.landmark_ids() {
             let l = ekf.p_landmark_in_world(id).unwrap();
-            assert!((Vector2::new(l[0], l[1]) - landmarks[id as usize]).norm() < 2.5, "landmark {id} run {run}");
+            assert!(
+                (Vector2::new(l[0], l[1]) - landmarks[id as usize]).norm() < 2.5,
+                "landmark {id} run {run}"
+            );
         }
     }
     tally
@@ -213,7 +228,11 @@ fn evaluate(tally: &Tally) -> Fractions {
         )
         .unwrap();
     }
-    Fractions { nees_inside: nees_in as f64 / STEPS as f64, nis_inside: nis_in as f64 / nis_steps as f64, csv }
+    Fractions {
+        nees_inside: nees_in as f64 / STEPS as f64,
+        nis_inside: nis_in as f64 / nis_steps as f64,
+        csv,
+    }
 }
 
 /// Time-and-run mean of the NEES (3 for a consistent filter).
@@ -239,8 +258,16 @@ fn average_nees_and_nis_stay_inside_their_95_percent_bounds() {
         grand_mean_nees(&tally),
         path.display()
     );
-    assert!(f.nees_inside >= REQUIRED_FRACTION, "NEES inside bounds at only {:.3} of steps", f.nees_inside);
-    assert!(f.nis_inside >= REQUIRED_FRACTION, "NIS inside bounds at only {:.3} of steps", f.nis_inside);
+    assert!(
+        f.nees_inside >= REQUIRED_FRACTION,
+        "NEES inside bounds at only {:.3} of steps",
+        f.nees_inside
+    );
+    assert!(
+        f.nis_inside >= REQUIRED_FRACTION,
+        "NIS inside bounds at only {:.3} of steps",
+        f.nis_inside
+    );
     // Enough measurements that the NIS check means something (≈ 3.5 per step and run).
     assert!(tally.measurements > RUNS * STEPS * 3, "{} measurements", tally.measurements);
 }
@@ -259,9 +286,13 @@ fn grand_mean_nees_over_ten_seeds_is_three() {
         let tally = simulate(SWEEP_SEED + 1000 * k, 1.0, None);
         let f = evaluate(&tally);
         let mean = grand_mean_nees(&tally);
-        eprintln!("seed {k}: NEES inside {:.3}, NIS inside {:.3}, mean NEES {mean:.3}", f.nees_inside, f.nis_inside);
+        eprintln!(
+            "seed {k}: NEES inside {:.3}, NIS inside {:.3}, mean NEES {mean:.3}",
+            f.nees_inside, f.nis_inside
+        );
         total += mean;
-        passing += usize::from(f.nees_inside >= REQUIRED_FRACTION && f.nis_inside >= REQUIRED_FRACTION);
+        passing +=
+            usize::from(f.nees_inside >= REQUIRED_FRACTION && f.nis_inside >= REQUIRED_FRACTION);
     }
     let grand = total / seeds as f64;
     eprintln!("grand mean NEES {grand:.3}; {passing}/{seeds} seeds meet both 90 % criteria");

@@ -1,6 +1,12 @@
 //! Long runs: the covariance stays exactly symmetric and positive semi-definite with a
 //! deliberately sub-optimal gain, and the prune policy bounds the map.
 
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "test helpers outside #[test] functions may unwrap"
+)]
+
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use pmslam_ekf::model::{motion, observe};
 use pmslam_ekf::{Ekf, EkfConfig, Measurement, MeasurementStatus, Odometry, Pose2, PrunePolicy};
@@ -21,7 +27,9 @@ const EIGEN_CHECK_EVERY: usize = 50;
 const SIGMA_M: f64 = 0.05;
 
 fn landmarks() -> Vec<Vector2<f64>> {
-    (0..12).map(|k| 8.0 * Vector2::new((TAU * k as f64 / 12.0).cos(), (TAU * k as f64 / 12.0).sin())).collect()
+    (0..12)
+        .map(|k| 8.0 * Vector2::new((TAU * k as f64 / 12.0).cos(), (TAU * k as f64 / 12.0).sin()))
+        .collect()
 }
 
 fn max_asymmetry(p: &DMatrix<f64>) -> f64 {
@@ -40,8 +48,12 @@ fn sub_optimal_gain_keeps_covariance_symmetric_and_psd_for_10000_steps() {
     let noise = Normal::new(0.0, SIGMA_M).unwrap();
     let map = landmarks();
     let r = [[SIGMA_M * SIGMA_M, 0.0], [0.0, SIGMA_M * SIGMA_M]];
-    let mut ekf = Ekf::new(EkfConfig { gate_nis: None, ..EkfConfig::default() }, Pose2::new(5.0, 0.0, TAU / 4.0), [[0.0; 3]; 3])
-        .unwrap();
+    let mut ekf = Ekf::new(
+        EkfConfig { gate_nis: None, ..EkfConfig::default() },
+        Pose2::new(5.0, 0.0, TAU / 4.0),
+        [[0.0; 3]; 3],
+    )
+    .unwrap();
     let command = Odometry::new(TAU * 5.0 / 100.0, 0.0, TAU / 100.0);
     let mut truth = Pose2::new(5.0, 0.0, TAU / 4.0);
     let (mut worst_asymmetry, mut worst_eigen_ratio) = (0.0f64, f64::INFINITY);
@@ -56,7 +68,10 @@ fn sub_optimal_gain_keeps_covariance_symmetric_and_psd_for_10000_steps() {
                 // Everything within 12 m and ahead of the rover: 5 or 6 of the 12 per step.
                 (p.norm() < 12.0 && p.x > 0.0).then(|| Measurement {
                     id: id as u64,
-                    p_landmark_in_rover: [p.x + noise.sample(&mut rng), p.y + noise.sample(&mut rng)],
+                    p_landmark_in_rover: [
+                        p.x + noise.sample(&mut rng),
+                        p.y + noise.sample(&mut rng),
+                    ],
                     covariance: r,
                 })
             })
@@ -77,11 +92,16 @@ fn sub_optimal_gain_keeps_covariance_symmetric_and_psd_for_10000_steps() {
             let trace = p.trace();
             let min_eigenvalue = p.symmetric_eigenvalues().min();
             worst_eigen_ratio = worst_eigen_ratio.min(min_eigenvalue / trace);
-            assert!(min_eigenvalue >= -PSD_RELATIVE_TOLERANCE * trace, "λ_min {min_eigenvalue} (trace {trace}) at step {step}");
+            assert!(
+                min_eigenvalue >= -PSD_RELATIVE_TOLERANCE * trace,
+                "λ_min {min_eigenvalue} (trace {trace}) at step {step}"
+            );
         }
     }
     assert_eq!(ekf.landmark_count(), 12);
-    eprintln!("10 000 steps at gain x0.5: max |P - Pᵀ| = {worst_asymmetry:e}, min λ/trace = {worst_eigen_ratio:e}");
+    eprintln!(
+        "10 000 steps at gain x0.5: max |P - Pᵀ| = {worst_asymmetry:e}, min λ/trace = {worst_eigen_ratio:e}"
+    );
 }
 
 #[test]
@@ -120,7 +140,10 @@ fn sub_optimal_gain_covariance_is_the_true_error_covariance() {
                     let p = observe(truth, l);
                     (p.norm() < 12.0 && p.x > 0.0).then(|| Measurement {
                         id: id as u64,
-                        p_landmark_in_rover: [p.x + SIGMA_M * unit.sample(&mut rng), p.y + SIGMA_M * unit.sample(&mut rng)],
+                        p_landmark_in_rover: [
+                            p.x + SIGMA_M * unit.sample(&mut rng),
+                            p.y + SIGMA_M * unit.sample(&mut rng),
+                        ],
                         covariance: r,
                     })
                 })
@@ -138,7 +161,8 @@ fn sub_optimal_gain_covariance_is_the_true_error_covariance() {
                     truth.y_m - est.y_m,
                     pmslam_ekf::model::wrap_angle(truth.heading_rad - est.heading_rad),
                 );
-                nees_sum += (e.transpose() * ekf.pose_covariance().try_inverse().unwrap() * e)[(0, 0)];
+                nees_sum +=
+                    (e.transpose() * ekf.pose_covariance().try_inverse().unwrap() * e)[(0, 0)];
             }
         }
     }
@@ -148,16 +172,33 @@ fn sub_optimal_gain_covariance_is_the_true_error_covariance() {
 }
 
 fn m(id: u64, x: f64, y: f64) -> Measurement {
-    Measurement { id, p_landmark_in_rover: [x, y], covariance: Matrix2::new(0.01, 0.0, 0.0, 0.01).into() }
+    Measurement {
+        id,
+        p_landmark_in_rover: [x, y],
+        covariance: Matrix2::new(0.01, 0.0, 0.0, 0.01).into(),
+    }
 }
 
 #[test]
 fn prune_removes_landmarks_unseen_for_n_frames_and_caps_the_map() {
-    let config = EkfConfig { prune: PrunePolicy { max_unseen_frames: Some(3), max_landmarks: Some(4) }, ..EkfConfig::default() };
-    let mut ekf = Ekf::new(config, Pose2::new(0.0, 0.0, 0.0), [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-6]]).unwrap();
+    let config = EkfConfig {
+        prune: PrunePolicy { max_unseen_frames: Some(3), max_landmarks: Some(4) },
+        ..EkfConfig::default()
+    };
+    let mut ekf = Ekf::new(
+        config,
+        Pose2::new(0.0, 0.0, 0.0),
+        [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-6]],
+    )
+    .unwrap();
     let still = Odometry::new(0.0, 0.0, 0.0);
     // Frame 1: five new landmarks; the cap keeps four (drops the oldest in the map on a tie).
-    let r = ekf.step(still, &[m(1, 3.0, 0.0), m(2, 4.0, 1.0), m(3, 5.0, -1.0), m(4, 6.0, 0.5), m(5, 7.0, 0.0)]).unwrap();
+    let r = ekf
+        .step(
+            still,
+            &[m(1, 3.0, 0.0), m(2, 4.0, 1.0), m(3, 5.0, -1.0), m(4, 6.0, 0.5), m(5, 7.0, 0.0)],
+        )
+        .unwrap();
     assert_eq!((r.augmented, r.pruned.clone()), (5, vec![1]));
     assert_eq!(ekf.landmark_ids(), &[2, 3, 4, 5]);
     let p5 = ekf.p_landmark_in_world(5).unwrap();
@@ -175,8 +216,8 @@ fn prune_removes_landmarks_unseen_for_n_frames_and_caps_the_map() {
     // The survivor kept its estimate (it moved only by its own updates: within 1 cm).
     let q5 = ekf.p_landmark_in_world(5).unwrap();
     assert!((q5[0] - p5[0]).abs() < 0.01 && (q5[1] - p5[1]).abs() < 0.01);
-    // The compacted covariance equals the old rows/columns of the kept entries: check it is
-    // still a valid covariance and matches a fresh look-up of the same numbers.
+    // The compacted covariance is still a valid (symmetric, positive definite) covariance; the
+    // exact entries are checked in `prune_keeps_the_right_covariance_entries`.
     let p = ekf.covariance().clone_owned();
     assert_eq!(p, p.transpose());
     assert!(p.symmetric_eigenvalues().min() > 0.0);
@@ -185,9 +226,18 @@ fn prune_removes_landmarks_unseen_for_n_frames_and_caps_the_map() {
 #[test]
 fn prune_keeps_the_right_covariance_entries() {
     // Removing landmark b from [a, b, c] must leave exactly the (pose, a, c) rows and columns.
-    let config = EkfConfig { prune: PrunePolicy { max_unseen_frames: Some(1), max_landmarks: None }, ..EkfConfig::default() };
-    let mut ekf = Ekf::new(config, Pose2::new(0.0, 0.0, 0.0), [[1e-3, 1e-5, 0.0], [1e-5, 1e-3, 0.0], [0.0, 0.0, 1e-4]]).unwrap();
-    ekf.step(Odometry::new(0.3, 0.0, 0.1), &[m(10, 3.0, 0.0), m(20, 4.0, 1.0), m(30, 5.0, -1.0)]).unwrap();
+    let config = EkfConfig {
+        prune: PrunePolicy { max_unseen_frames: Some(1), max_landmarks: None },
+        ..EkfConfig::default()
+    };
+    let mut ekf = Ekf::new(
+        config,
+        Pose2::new(0.0, 0.0, 0.0),
+        [[1e-3, 1e-5, 0.0], [1e-5, 1e-3, 0.0], [0.0, 0.0, 1e-4]],
+    )
+    .unwrap();
+    ekf.step(Odometry::new(0.3, 0.0, 0.1), &[m(10, 3.0, 0.0), m(20, 4.0, 1.0), m(30, 5.0, -1.0)])
+        .unwrap();
     ekf.update_frame(&[m(10, 3.0, 0.0), m(30, 5.0, -1.0)]).unwrap();
     let before = ekf.covariance().clone_owned();
     let removed = ekf.prune();
@@ -213,8 +263,12 @@ fn frame_update_at_benchmark_size_is_exactly_symmetric() {
     // The O(n²) kernel computes both triangles by arithmetic and relies on the matrix multiply
     // summing in the same order for (i, j) and (j, i); check it at the bench's size (2003
     // entries: several cache blocks and ragged edge tiles), for both signs of the update.
-    let mut ekf = Ekf::new(EkfConfig { gate_nis: None, ..EkfConfig::default() }, Pose2::new(0.0, 0.0, 0.0), [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-5]])
-        .unwrap();
+    let mut ekf = Ekf::new(
+        EkfConfig { gate_nis: None, ..EkfConfig::default() },
+        Pose2::new(0.0, 0.0, 0.0),
+        [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-5]],
+    )
+    .unwrap();
     for id in 0..1000u64 {
         if id % 10 == 0 {
             ekf.predict(Odometry::new(0.3, 0.0, 0.02)).unwrap();

@@ -1,6 +1,12 @@
 //! The O(n²) predict / update / augment against a dense textbook EKF written independently here:
 //! full n×n Jacobians, the Joseph form `(I − KH) P (I − KH)ᵀ + K R Kᵀ` with n×n matrices.
 
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "test helpers outside #[test] functions may unwrap"
+)]
+
 use nalgebra::{DMatrix, DVector, Matrix2};
 use pmslam_ekf::{Ekf, EkfConfig, Measurement, Odometry, OdometryNoise};
 use rand::{Rng, SeedableRng};
@@ -69,7 +75,10 @@ fn assert_close(label: &str, ekf: &Ekf, mean: &DVector<f64>, cov: &DMatrix<f64>)
     let got_cov = ekf.covariance().clone_owned();
     let cov_error = max_abs(&(&got_cov - cov)) / max_abs(cov);
     eprintln!("{label}: covariance agrees to {cov_error:.1e} relative");
-    assert!(cov_error <= RELATIVE_TOLERANCE, "{label}: covariance differs by {cov_error:e} relative");
+    assert!(
+        cov_error <= RELATIVE_TOLERANCE,
+        "{label}: covariance differs by {cov_error:e} relative"
+    );
     let scale = mean.iter().fold(1.0f64, |acc, v| acc.max(v.abs()));
     for (i, (g, e)) in ekf.mean().iter().zip(mean.iter()).enumerate() {
         let d = if i == 2 { wrap(g - e) } else { g - e };
@@ -126,10 +135,18 @@ fn frame_update_matches_dense_joseph_reference() {
     let mut rng = Pcg64::seed_from_u64(0xD15E);
     // Sizes on both sides of the 6-column threshold where the multiply switches to
     // matrixmultiply, and one frame larger than a gemm block (256) in the state.
-    for (trial, (landmarks, measured, scale)) in
-        [(1, 1, 1.0), (4, 2, 1.0), (8, 5, 1.0), (8, 5, 0.5), (12, 12, 1.0), (30, 9, 0.3), (140, 20, 1.0), (140, 20, 1.7)]
-            .into_iter()
-            .enumerate()
+    for (trial, (landmarks, measured, scale)) in [
+        (1, 1, 1.0),
+        (4, 2, 1.0),
+        (8, 5, 1.0),
+        (8, 5, 0.5),
+        (12, 12, 1.0),
+        (30, 9, 0.3),
+        (140, 20, 1.0),
+        (140, 20, 1.7),
+    ]
+    .into_iter()
+    .enumerate()
     {
         let case = random_case(&mut rng, landmarks);
         let mut slots: Vec<usize> = (0..landmarks).collect();
@@ -148,7 +165,12 @@ fn frame_update_matches_dense_joseph_reference() {
         let ids = case.ids.clone();
         let slot_of = move |id: u64| ids.iter().position(|&x| x == id).unwrap();
         dense_update(&mut mean, &mut cov, &slot_of, &ms, scale);
-        assert_close(&format!("trial {trial} ({landmarks} landmarks, {measured} measured, gain x{scale})"), &ekf, &mean, &cov);
+        assert_close(
+            &format!("trial {trial} ({landmarks} landmarks, {measured} measured, gain x{scale})"),
+            &ekf,
+            &mean,
+            &cov,
+        );
     }
 }
 
@@ -173,8 +195,13 @@ fn predict_matches_dense_reference() {
     for landmarks in [0, 3, 40] {
         let case = random_case(&mut rng, landmarks);
         let n = case.mean.len();
-        let odometry = Odometry::new(rng.random_range(-1.0..1.0), rng.random_range(-0.3..0.3), rng.random_range(-0.5..0.5));
-        let mut ekf = Ekf::from_state(EkfConfig::default(), &case.mean, &case.cov, &case.ids).unwrap();
+        let odometry = Odometry::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-0.5..0.5),
+        );
+        let mut ekf =
+            Ekf::from_state(EkfConfig::default(), &case.mean, &case.cov, &case.ids).unwrap();
         ekf.predict(odometry).unwrap();
 
         let th = case.mean[2];
@@ -194,8 +221,11 @@ fn predict_matches_dense_reference() {
         g[(1, 1)] = c;
         g[(2, 2)] = 1.0;
         let d2 = dx * dx + dy * dy;
-        let var_t = noise.trans_var_per_m2 * d2 + noise.trans_var_per_rad2 * dth * dth + noise.trans_floor_m2;
-        let var_r = noise.rot_var_per_rad2 * dth * dth + noise.rot_var_per_m2 * d2 + noise.rot_floor_rad2;
+        let var_t = noise.trans_var_per_m2 * d2
+            + noise.trans_var_per_rad2 * dth * dth
+            + noise.trans_floor_m2;
+        let var_r =
+            noise.rot_var_per_rad2 * dth * dth + noise.rot_var_per_m2 * d2 + noise.rot_floor_rad2;
         let sigma_u = DMatrix::from_diagonal(&DVector::from_vec(vec![var_t, var_t, var_r]));
         let cov = &f * &case.cov * f.transpose() + &g * sigma_u * g.transpose();
         assert_close(&format!("predict with {landmarks} landmarks"), &ekf, &mean, &cov);
@@ -210,8 +240,13 @@ fn augment_matches_dense_reference() {
         let n = case.mean.len();
         let r = random_r(&mut rng);
         let z = [rng.random_range(1.0..7.0), rng.random_range(-2.0..2.0)];
-        let m = Measurement { id: 1, p_landmark_in_rover: z, covariance: [[r[(0, 0)], r[(0, 1)]], [r[(1, 0)], r[(1, 1)]]] };
-        let mut ekf = Ekf::from_state(EkfConfig::default(), &case.mean, &case.cov, &case.ids).unwrap();
+        let m = Measurement {
+            id: 1,
+            p_landmark_in_rover: z,
+            covariance: [[r[(0, 0)], r[(0, 1)]], [r[(1, 0)], r[(1, 1)]]],
+        };
+        let mut ekf =
+            Ekf::from_state(EkfConfig::default(), &case.mean, &case.cov, &case.ids).unwrap();
         ekf.augment(&m).unwrap();
 
         let (x, y, th) = (case.mean[0], case.mean[1], case.mean[2]);
