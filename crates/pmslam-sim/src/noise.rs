@@ -40,7 +40,10 @@ impl Fbm {
         while wavelength >= smallest_m && k < 32 {
             // The lattice must be longer than the rotated domain's diagonal so it never wraps
             // inside it; +3 covers the interpolation stencil and the offset.
-            let period = ((extent_m * std::f64::consts::SQRT_2 / wavelength).ceil() as usize + 3).max(4);
+            // A power of two, so wrapping is a mask rather than a division.
+            let period = ((extent_m * std::f64::consts::SQRT_2 / wavelength).ceil() as usize + 3)
+                .max(4)
+                .next_power_of_two();
             if period.saturating_mul(period) > MAX_LATTICE_VALUES {
                 break;
             }
@@ -61,6 +64,25 @@ impl Fbm {
         Self { octaves }
     }
 
+    /// RMS of the field estimated on a fixed 64x64 lattice of points spread over `extent_m`
+    /// (deterministic), for normalising.
+    pub(crate) fn estimate_rms(&self, extent_m: f64) -> f64 {
+        const SIDE: usize = 64;
+        let step = extent_m / SIDE as f64;
+        let mut sum = 0.0;
+        let mut sq = 0.0;
+        for j in 0..SIDE {
+            for i in 0..SIDE {
+                // Irrational offsets keep the probe points off the lattice nodes.
+                let v = f64::from(self.at((i as f64 + 0.318) * step, (j as f64 + 0.577) * step));
+                sum += v;
+                sq += v * v;
+            }
+        }
+        let n = (SIDE * SIDE) as f64;
+        (sq / n - (sum / n).powi(2)).max(1e-24).sqrt()
+    }
+
     /// The noise at a point (metres): unnormalised; callers rescale by a measured RMS.
     pub(crate) fn at(&self, x: f64, y: f64) -> f32 {
         let mut sum = 0.0f32;
@@ -68,13 +90,14 @@ impl Fbm {
             let half = o.period as f64 * 0.5;
             let u = (o.cos * x - o.sin * y) * o.inv_wavelength + half + o.offset;
             let v = (o.sin * x + o.cos * y) * o.inv_wavelength + half + o.offset;
-            let (iu, iv) = (u.floor(), v.floor());
-            let (fu, fv) = (fade((u - iu) as f32), fade((v - iv) as f32));
-            let p = o.period as i64;
-            let i0 = (iu as i64).rem_euclid(p) as usize;
-            let j0 = (iv as i64).rem_euclid(p) as usize;
-            let i1 = (i0 + 1) % o.period;
-            let j1 = (j0 + 1) % o.period;
+            let (iu, iv) = (fast_floor(u), fast_floor(v));
+            let (fu, fv) = (fade((u - iu as f64) as f32), fade((v - iv as f64) as f32));
+            let mask = o.period - 1;
+            // Two's-complement wrap: `as usize & mask` is rem_euclid for a power-of-two period.
+            let i0 = iu as usize & mask;
+            let j0 = iv as usize & mask;
+            let i1 = (i0 + 1) & mask;
+            let j1 = (j0 + 1) & mask;
             let row0 = j0 * o.period;
             let row1 = j1 * o.period;
             let a = o.values[row0 + i0];
@@ -87,6 +110,13 @@ impl Fbm {
         }
         sum
     }
+}
+
+/// `floor` without a libm call (baseline x86-64 has no rounding instruction).
+#[inline]
+pub(crate) fn fast_floor(x: f64) -> i64 {
+    let i = x as i64;
+    if (i as f64) > x { i - 1 } else { i }
 }
 
 /// Quintic fade `6t⁵ - 15t⁴ + 10t³`: zero first and second derivative at lattice nodes.

@@ -17,15 +17,22 @@ use crate::recipe::RenderSection;
 use crate::terrain::{PYRAMID_BLOCKS, Terrain};
 
 /// Fine ray-marching step, in grid cells of horizontal travel.
-const MARCH_STEP_CELLS: f32 = 0.5;
+const MARCH_STEP_CELLS: f32 = 1.0;
 /// Secant refinements of a bracketed hit.
-const SECANT_ITERATIONS: usize = 3;
+const SECANT_ITERATIONS: usize = 2;
 /// How far past a block boundary the march resumes, metres of ray (beats f32 rounding at the
 /// boundary while staying far below a cell).
 const BOUNDARY_NUDGE_M: f32 = 1e-5;
 /// Grey level of a ray that leaves the terrain without hitting it (the black lunar sky).
 const SKY_LEVEL: u8 = 0;
-/// `Pcg64` stream tag of sensor noise; each (frame, row) seeds its own generator so noise does
+/// A ray starts its march at this fraction of the horizontal reach of the hit below it (see
+/// [`Renderer::render`]): 5% short, tens of centimetres, far more than the millimetres by
+/// which a column's rays leave one vertical plane.
+const COHERENCE_MARGIN: f32 = 0.95;
+/// Entries of the tone-curve table (linear radiance to grey level, interpolated).
+const TONE_TABLE_SIZE: usize = 4096;
+
+/// `Pcg64` stream tag of sensor noise; each (frame, column) seeds its own generator so noise does
 /// not depend on how rows are scheduled.
 const STREAM_NOISE: u128 = 0x6e6f_6973_6500_0000_0000_0000_0000_0000; // "noise"
 
@@ -53,6 +60,30 @@ pub struct Renderer {
     flat_direct: f32,
     sun: [f32; 3],
     seed: u64,
+    tone: Tone,
+}
+
+/// The display curve `255 x^(1/γ)` on [0, 1] as an interpolated table (no `powf` per pixel).
+#[derive(Debug, Clone)]
+struct Tone {
+    table: Vec<f32>,
+}
+
+impl Tone {
+    fn new(gamma: f64) -> Self {
+        let table = (0..=TONE_TABLE_SIZE)
+            .map(|k| (255.0 * (k as f64 / TONE_TABLE_SIZE as f64).powf(1.0 / gamma)) as f32)
+            .collect();
+        Self { table }
+    }
+
+    #[inline]
+    fn map(&self, x: f32) -> f32 {
+        let pos = x.clamp(0.0, 1.0) * TONE_TABLE_SIZE as f32;
+        let k = (pos as usize).min(TONE_TABLE_SIZE - 1);
+        let f = pos - k as f32;
+        self.table[k] + (self.table[k + 1] - self.table[k]) * f
+    }
 }
 
 impl Renderer {
@@ -81,11 +112,12 @@ impl Renderer {
             camera,
             rays_in_rover,
             camera_in_rover: [c.x, c.y, c.z],
-            settings,
+            settings: settings.clone(),
             gain,
             flat_direct,
             sun,
             seed,
+            tone: Tone::new(settings.gamma),
         })
     }
 
@@ -114,53 +146,95 @@ impl Renderer {
         [x, y, rover.z_m + mz]
     }
 
-    /// The world point where pixel (u, v)'s ray first meets the terrain, if it does.
-    pub fn cast(&self, terrain: &Terrain, rover: &RoverPose, u: u32, v: u32) -> Option<[f64; 3]> {
-        let (o, d) = self.world_ray(rover, u, v)?;
+    /// The pixel (OpenCV coordinates, possibly outside the image) at which a world point
+    /// appears from `rover`, through `pmslam-depth`'s `Camera::project`; `None` behind the
+    /// camera.
+    pub fn project_world(&self, rover: &RoverPose, point_in_world: [f64; 3]) -> Option<[f64; 2]> {
+        let (s, c) = rover.pose.yaw_rad.sin_cos();
+        let (dx, dy) = (point_in_world[0] - rover.pose.x_m, point_in_world[1] - rover.pose.y_m);
+        // pmslam-depth takes nalgebra points and does not re-export nalgebra (a dependency this
+        // crate may not add), so the point is built from one the camera hands out.
+        let mut point_in_rover = self.camera.camera_centre_in_rover();
+        point_in_rover.x = c * dx + s * dy;
+        point_in_rover.y = -s * dx + c * dy;
+        point_in_rover.z = point_in_world[2] - rover.z_m;
+        self.camera.project(&point_in_rover)
+    }
+
+    /// The world point where the ray of the (fractional) pixel (u, v) first meets the terrain.
+    pub fn cast(&self, terrain: &Terrain, rover: &RoverPose, u: f64, v: f64) -> Option<[f64; 3]> {
+        let ray = self.camera.ray_in_rover(u, v).ok()?;
+        let d = ray.direction_in_rover.into_inner();
+        let (s, c) = rover.pose.yaw_rad.sin_cos();
+        let o = self.camera_origin(rover);
+        let d = [c * d.x - s * d.y, s * d.x + c * d.y, d.z];
         let (origin, cell) = terrain.grid_frame();
         let og = [((o[0] - origin) / cell) as f32, ((o[1] - origin) / cell) as f32, o[2] as f32];
         let dg = [(d[0] / cell) as f32, (d[1] / cell) as f32, d[2] as f32];
-        let t = f64::from(trace(terrain, og, dg)?);
+        let t = f64::from(trace(terrain, og, dg, 0.0)?);
         Some([o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]])
     }
 
     /// Renders one 8-bit frame; `frame_index` keys the sensor noise.
+    ///
+    /// Columns render in parallel, each from the bottom row up. A column's rays fan out in
+    /// (almost) one vertical plane from one origin, and a higher ray lies above a lower one all
+    /// along its path, so it cannot meet the ground nearer (horizontally) than the ray below
+    /// did: each ray starts its march a margin short of the hit below it. A start that lands
+    /// under the surface (it never should) falls back to the full march.
     pub fn render(&self, terrain: &Terrain, rover: &RoverPose, frame_index: u64) -> GrayImage {
         let [w, h] = self.camera.image_size_px();
-        let mut buf = vec![0u8; w as usize * h as usize];
+        let (w, h) = (w as usize, h as usize);
         let o = self.camera_origin(rover);
         let (origin, cell) = terrain.grid_frame();
         let og = [((o[0] - origin) / cell) as f32, ((o[1] - origin) / cell) as f32, o[2] as f32];
         let (s, c) = rover.pose.yaw_rad.sin_cos();
         let (s, c) = (s as f32, c as f32);
         let inv_cell = (1.0 / cell) as f32;
-        let inv_gamma = (1.0 / self.settings.gamma) as f32;
         let noise = Normal::new(0.0f32, self.settings.noise_sigma as f32).ok().filter(|_| self.settings.noise_sigma > 0.0);
-        buf.par_chunks_mut(w as usize).enumerate().for_each(|(v, row)| {
-            let mut rng = noise.map(|_| {
-                Pcg64::new(
-                    u128::from(self.seed) ^ STREAM_NOISE,
-                    (u128::from(frame_index) << 32) | v as u128,
-                )
-            });
-            for (u, px) in row.iter_mut().enumerate() {
-                let d = self.rays_in_rover[v * w as usize + u];
-                let dw = [c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]];
-                let dg = [dw[0] * inv_cell, dw[1] * inv_cell, dw[2]];
-                let mut level = match trace(terrain, og, dg) {
-                    Some(t) => {
-                        let radiance = self.shade(terrain, [og[0] + t * dg[0], og[1] + t * dg[1]], dw);
-                        255.0 * (self.gain * radiance).clamp(0.0, 1.0).powf(inv_gamma)
+        let columns: Vec<Vec<u8>> = (0..w)
+            .into_par_iter()
+            .map(|u| {
+                let mut rng = noise.map(|_| {
+                    Pcg64::new(u128::from(self.seed) ^ STREAM_NOISE, (u128::from(frame_index) << 32) | u as u128)
+                });
+                let mut column = vec![SKY_LEVEL; h];
+                // Horizontal distance (grid cells) of the last hit below, or 0.
+                let mut reach_below = 0.0f32;
+                for v in (0..h).rev() {
+                    let d = self.rays_in_rover[v * w + u];
+                    let dw = [c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]];
+                    let dg = [dw[0] * inv_cell, dw[1] * inv_cell, dw[2]];
+                    let horizontal = (dg[0] * dg[0] + dg[1] * dg[1]).sqrt();
+                    let t_min = if horizontal > 0.0 { COHERENCE_MARGIN * reach_below / horizontal } else { 0.0 };
+                    let hit = trace(terrain, og, dg, t_min);
+                    let mut level = match hit {
+                        Some(t) => {
+                            reach_below = t * horizontal;
+                            let radiance = self.shade(terrain, [og[0] + t * dg[0], og[1] + t * dg[1]], dw);
+                            self.tone.map(self.gain * radiance)
+                        }
+                        None => {
+                            reach_below = 0.0;
+                            f32::from(SKY_LEVEL)
+                        }
+                    };
+                    if let (Some(rng), Some(dist)) = (rng.as_mut(), noise.as_ref()) {
+                        level += dist.sample(rng);
                     }
-                    None => f32::from(SKY_LEVEL),
-                };
-                if let (Some(rng), Some(dist)) = (rng.as_mut(), noise.as_ref()) {
-                    level += dist.sample(rng);
+                    // Clamped to [0, 255] first, so truncating x + 0.5 rounds.
+                    column[v] = (level.clamp(0.0, 255.0) + 0.5) as u8;
                 }
-                *px = level.round().clamp(0.0, 255.0) as u8;
+                column
+            })
+            .collect();
+        let mut buf = vec![0u8; w * h];
+        for (u, column) in columns.iter().enumerate() {
+            for (v, &p) in column.iter().enumerate() {
+                buf[v * w + u] = p;
             }
-        });
-        GrayImage::from_raw(w, h, buf).unwrap_or_else(|| GrayImage::new(w, h))
+        }
+        GrayImage::from_raw(w as u32, h as u32, buf).unwrap_or_else(|| GrayImage::new(w as u32, h as u32))
     }
 
     /// Radiance at a hit (grid coordinates), seen along world direction `d`.
@@ -199,14 +273,35 @@ fn normalise(a: [f32; 3]) -> [f32; 3] {
 /// z in metres. The march walks the max-height pyramid: a block whose maximum lies below the
 /// ray's lowest point inside it is skipped whole; at the finest level, half-cell steps bracket
 /// the crossing and secant steps refine it.
-pub(crate) fn trace(terrain: &Terrain, o: [f32; 3], d: [f32; 3]) -> Option<f32> {
+pub(crate) fn trace(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option<f32> {
+    if t_min > 0.0 {
+        match trace_from(terrain, o, d, t_min) {
+            Some(Start::Hit(t)) => return Some(t),
+            Some(Start::Miss) => return None,
+            None => {} // started under the surface: march the whole ray
+        }
+    }
+    match trace_from(terrain, o, d, 0.0) {
+        Some(Start::Hit(t)) => Some(t),
+        _ => None,
+    }
+}
+
+/// How a march from a given start ended; `None` from [`trace_from`] means the start point
+/// was already under the surface.
+enum Start {
+    Hit(f32),
+    Miss,
+}
+
+fn trace_from(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option<Start> {
     let cells = (terrain.samples_per_side() - 1) as f32;
     let (h_lo, h_hi) = terrain.height_range_m();
     let (mut t0, mut t1) = (0.0f32, f32::INFINITY);
     for axis in 0..2 {
         if d[axis] == 0.0 {
             if o[axis] < 0.0 || o[axis] > cells {
-                return None;
+                return Some(Start::Miss);
             }
         } else {
             let (a, b) = ((0.0 - o[axis]) / d[axis], (cells - o[axis]) / d[axis]);
@@ -218,77 +313,117 @@ pub(crate) fn trace(terrain: &Terrain, o: [f32; 3], d: [f32; 3]) -> Option<f32> 
         t0 = t0.max((h_hi - o[2]) / d[2]);
         t1 = t1.min((h_lo - o[2]) / d[2]);
     } else if o[2] > h_hi {
-        return None;
+        return Some(Start::Miss);
     } else if d[2] > 0.0 {
         t1 = t1.min((h_hi - o[2]) / d[2]);
     }
+    t0 = t0.max(t_min);
     if !(t0 <= t1) {
-        return None;
+        return Some(Start::Miss);
     }
-    let f = |t: f32| o[2] + t * d[2] - terrain.height_grid(o[0] + t * d[0], o[1] + t * d[1]);
-    let horizontal = d[0].hypot(d[1]);
+    let ray = Ray { o, d, terrain };
+    let horizontal = (d[0] * d[0] + d[1] * d[1]).sqrt();
     let step = MARCH_STEP_CELLS / horizontal.max(d[2].abs() / terrain.cell_m() as f32).max(1e-6);
     let pyramid = terrain.pyramid();
     let top = pyramid.len() - 1;
-    let mut level = top;
+    // A coherent start is close to the surface, where the coarse levels cannot skip.
+    let mut level = if t_min > 0.0 { top.min(1) } else { top };
     let mut t = t0;
-    if f(t) <= 0.0 {
-        return Some(t);
+    // The last height-above-surface computed at a block exit, reused at the next block.
+    let mut known: Option<(f32, f32)> = None;
+    if ray.f(t) <= 0.0 {
+        // Under the surface at the start: a hit at 0 (the camera is buried) or a bad bound.
+        return if t_min > 0.0 { None } else { Some(Start::Hit(t)) };
     }
     while t <= t1 {
         let block = PYRAMID_BLOCKS[level] as f32;
-        let (blocks, maxima) = (&pyramid[level].0, &pyramid[level].1);
-        let px = o[0] + t * d[0];
-        let py = o[1] + t * d[1];
-        let last = (*blocks - 1) as f32;
-        let bi = (px / block).floor().clamp(0.0, last);
-        let bj = (py / block).floor().clamp(0.0, last);
-        let exit_along = |axis: usize, b: f32| {
+        let (blocks, maxima) = (pyramid[level].0, &pyramid[level].1);
+        let last = (blocks - 1) as u32;
+        let (bi, bj) = ray.block_at(t, block, last);
+        let exit_along = |axis: usize, b: u32| {
             if d[axis] > 0.0 {
-                ((b + 1.0) * block - o[axis]) / d[axis]
+                ((b + 1) as f32 * block - o[axis]) / d[axis]
             } else if d[axis] < 0.0 {
-                (b * block - o[axis]) / d[axis]
+                (b as f32 * block - o[axis]) / d[axis]
             } else {
                 f32::INFINITY
             }
         };
         let t_exit = exit_along(0, bi).min(exit_along(1, bj)).min(t1).max(t);
         let z_lowest = (o[2] + t * d[2]).min(o[2] + t_exit * d[2]);
-        let max = maxima[bj as usize * *blocks + bi as usize];
-        if z_lowest > max {
-            t = t_exit + BOUNDARY_NUDGE_M;
-            level = (level + 1).min(top);
-            continue;
-        }
-        if level > 0 {
+        let skip = z_lowest > maxima[bj as usize * blocks + bi as usize];
+        if !skip && level > 0 {
             level -= 1;
             continue;
         }
-        // Finest block: bracket the crossing with small steps.
-        let (mut ta, mut fa) = (t, f(t));
-        if fa <= 0.0 {
-            return Some(ta);
-        }
-        loop {
-            let tb = (ta + step).min(t_exit);
-            let fb = f(tb);
-            if fb <= 0.0 {
-                return Some(refine(&f, ta, fa, tb, fb));
+        if !skip {
+            // Finest block: bracket the crossing with small steps.
+            let (mut ta, mut fa) = match known {
+                Some((tk, fk)) if t - tk <= BOUNDARY_NUDGE_M * 2.0 => (tk, fk),
+                _ => (t, ray.f(t)),
+            };
+            if fa <= 0.0 {
+                return Some(Start::Hit(ta));
             }
-            if tb >= t_exit {
-                break;
+            loop {
+                let tb = (ta + step).min(t_exit);
+                let fb = ray.f(tb);
+                if fb <= 0.0 {
+                    return Some(Start::Hit(refine(&ray, ta, fa, tb, fb)));
+                }
+                if tb >= t_exit {
+                    known = Some((tb, fb));
+                    break;
+                }
+                (ta, fa) = (tb, fb);
             }
-            (ta, fa) = (tb, fb);
         }
         t = t_exit + BOUNDARY_NUDGE_M;
-        level = (level + 1).min(top);
+        // Climb a level only on leaving the parent block: inside it, the parent's test (the
+        // ray's lowest point is at the parent's exit) would fail again.
+        if level < top {
+            let parent = PYRAMID_BLOCKS[level + 1] as f32;
+            let parent_last = (pyramid[level + 1].0 - 1) as u32;
+            let ratio = (PYRAMID_BLOCKS[level + 1] / PYRAMID_BLOCKS[level]) as u32;
+            if ray.block_at(t, parent, parent_last) != (bi / ratio, bj / ratio) {
+                level += 1;
+            }
+        }
     }
     // Descending rays end on the lowest height: they cannot pass below it unseen.
-    (d[2] < 0.0 && t1.is_finite() && o[2] + t1 * d[2] <= h_lo + 1e-4).then_some(t1)
+    Some(if d[2] < 0.0 && t1.is_finite() && o[2] + t1 * d[2] <= h_lo + 1e-4 {
+        Start::Hit(t1)
+    } else {
+        Start::Miss
+    })
+}
+
+/// A ray in grid coordinates over a terrain.
+struct Ray<'a> {
+    o: [f32; 3],
+    d: [f32; 3],
+    terrain: &'a Terrain,
+}
+
+impl Ray<'_> {
+    /// Height of the ray above the terrain at distance t.
+    #[inline(always)]
+    fn f(&self, t: f32) -> f32 {
+        self.o[2] + t * self.d[2] - self.terrain.height_grid(self.o[0] + t * self.d[0], self.o[1] + t * self.d[1])
+    }
+
+    /// Indices of the block (side `block` cells) holding the ray's point at t, clamped.
+    #[inline(always)]
+    fn block_at(&self, t: f32, block: f32, last: u32) -> (u32, u32) {
+        // Truncation is floor here: coordinates are clamped non-negative first.
+        let x = ((self.o[0] + t * self.d[0]) / block).max(0.0) as u32;
+        let y = ((self.o[1] + t * self.d[1]) / block).max(0.0) as u32;
+        (x.min(last), y.min(last))
+    }
 }
 
 /// Secant steps inside a bracket `f(ta) > 0 >= f(tb)`.
-fn refine(f: &impl Fn(f32) -> f32, mut ta: f32, mut fa: f32, mut tb: f32, mut fb: f32) -> f32 {
+fn refine(ray: &Ray<'_>, mut ta: f32, mut fa: f32, mut tb: f32, mut fb: f32) -> f32 {
     let mut tm = tb;
     for _ in 0..SECANT_ITERATIONS {
         let denom = fa - fb;
@@ -296,7 +431,7 @@ fn refine(f: &impl Fn(f32) -> f32, mut ta: f32, mut fa: f32, mut tb: f32, mut fb
             break;
         }
         tm = ta + (tb - ta) * fa / denom;
-        let fm = f(tm);
+        let fm = ray.f(tm);
         if fm > 0.0 {
             (ta, fa) = (tm, fm);
         } else {
@@ -304,4 +439,106 @@ fn refine(f: &impl Fn(f32) -> f32, mut ta: f32, mut fa: f32, mut tb: f32, mut fb
         }
     }
     tm
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Recipe, Scene};
+
+    /// The tiny recipe with a denser boulder field, so several rocks are in view.
+    fn rocky() -> Recipe {
+        let mut r = Recipe::from_toml_str(crate::recipe::EXAMPLE_TINY, "tiny").unwrap();
+        r.boulders.count = 150;
+        r.boulders.path_clearance_m = 0.0;
+        // A wider, steeper view than the tiny recipe's, so it holds several rocks.
+        r.camera.width_px = 128;
+        r.camera.height_px = 128;
+        r.camera.hfov_deg = 60.0;
+        r.camera.vfov_deg = 45.0;
+        r.camera.pitch_deg = 50.0;
+        r
+    }
+
+    #[test]
+    fn a_boulder_projects_inside_its_rendered_blob() {
+        let recipe = rocky();
+        let scene = Scene::build(recipe.clone()).unwrap();
+        let rover = scene.true_pose(0).unwrap();
+        let frame = scene.render_frame(0).unwrap();
+        let camera = scene.renderer().camera();
+        let mut checked = 0;
+        for (k, b) in scene.terrain().boulders().iter().enumerate() {
+            // The top of the rock at its centre: a point on the rendered surface.
+            let Some([u, v]) = scene.renderer().project_world(&rover, [b.x_m, b.y_m, b.top_z_m]) else { continue };
+            let (w, h) = (f64::from(recipe.camera.width_px), f64::from(recipe.camera.height_px));
+            if !(u >= 1.0 && v >= 1.0 && u <= w - 2.0 && v <= h - 2.0) || b.radius_m < 0.06 {
+                continue;
+            }
+            assert!(camera.contains_pixel(u, v));
+            // Its blob: the pixels that change when this one boulder is left out of the scene.
+            let without = Scene::build_inner(recipe.clone(), Some(k)).unwrap().render_frame(0).unwrap();
+            let (pu, pv) = (u.round() as u32, v.round() as u32);
+            assert_ne!(
+                frame.get_pixel(pu, pv),
+                without.get_pixel(pu, pv),
+                "boulder {k} at ({:.2}, {:.2}) projects to ({u:.1}, {v:.1}), outside its blob",
+                b.x_m,
+                b.y_m
+            );
+            // And the ray through that pixel lands on the rock (within its outline bound).
+            let hit = scene.renderer().cast(scene.terrain(), &rover, u, v).unwrap();
+            assert!((hit[0] - b.x_m).hypot(hit[1] - b.y_m) < 1.5 * b.radius_m.max(0.02) + 0.02);
+            checked += 1;
+        }
+        // The seed puts several rocks in view; a test that checks none proves nothing.
+        assert!(checked >= 2, "only {checked} boulders in view");
+    }
+
+    #[test]
+    fn ray_cast_centre_point_agrees_with_direct_depth_within_roughness() {
+        // Level fractal ground only (no craters, no boulders): Direct Depth's flat-ground
+        // assumption is off by the local relief alone.
+        let mut recipe = rocky();
+        recipe.craters.count = 0;
+        recipe.boulders.count = 0;
+        recipe.path.frames = 8;
+        let roughness = recipe.terrain.roughness_m;
+        let scene = Scene::build(recipe).unwrap();
+        let camera = scene.renderer().camera();
+        let [cu, cv] = camera.principal_point_px();
+        let predicted = camera.pixel_to_ground(cu, cv).unwrap();
+        let tan_depression = camera.pitch_rad().tan();
+        for i in 0..scene.frame_count() {
+            let rover = scene.true_pose(i).unwrap();
+            let hit = scene.renderer().cast(scene.terrain(), &rover, cu, cv).unwrap();
+            let (s, c) = rover.pose.yaw_rad.sin_cos();
+            let (dx, dy) = (hit[0] - rover.pose.x_m, hit[1] - rover.pose.y_m);
+            let hit_in_rover = (c * dx + s * dy, -s * dx + c * dy);
+            let dz = hit[2] - rover.z_m;
+            let miss = (hit_in_rover.0 - predicted.x).hypot(hit_in_rover.1 - predicted.y);
+            // The ground under the centre and under the rover each deviate from level by the
+            // fractal's RMS roughness; 3 sigma of their difference is 3·√2·roughness, which
+            // moves the ray's ground point by that over tan(pitch).
+            let bound = 3.0 * std::f64::consts::SQRT_2 * roughness;
+            assert!(dz.abs() <= bound, "frame {i}: relief {dz} m beyond {bound} m");
+            assert!(miss <= bound / tan_depression, "frame {i}: {miss} m from Direct Depth");
+            // Independent of the bound: the miss is exactly the relief slid along the ray
+            // (forward by -dz / tan α), to the march's precision (secant steps: < 1 mm).
+            let expected_forward = predicted.x - dz / tan_depression;
+            assert!((hit_in_rover.0 - expected_forward).abs() < 1e-3, "frame {i}");
+            assert!((hit_in_rover.1 - predicted.y).abs() < 1e-3, "frame {i}");
+        }
+    }
+
+    #[test]
+    fn pixel_rays_match_the_camera() {
+        let scene = Scene::build(rocky()).unwrap();
+        let rover = scene.true_pose(1).unwrap();
+        // A point along pixel (17, 90)'s ray projects back to that pixel.
+        let (o, d) = scene.renderer().world_ray(&rover, 17, 90).unwrap();
+        let p = [o[0] + 2.0 * d[0], o[1] + 2.0 * d[1], o[2] + 2.0 * d[2]];
+        let [u, v] = scene.renderer().project_world(&rover, p).unwrap();
+        // f32 ray directions: 1e-7 relative over 2 m, far below a thousandth of a pixel.
+        assert!((u - 17.0).abs() < 1e-3 && (v - 90.0).abs() < 1e-3, "({u}, {v})");
+    }
 }

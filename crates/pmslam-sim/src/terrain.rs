@@ -21,6 +21,14 @@ const STREAM_GROUND: u128 = 0x6772_6f75_6e64; // "ground"
 const STREAM_ALBEDO: u128 = 0x616c_6265_646f; // "albedo"
 const STREAM_CRATERS: u128 = 0x6372_6174; // "crat"
 const STREAM_BOULDERS: u128 = 0x626f_756c; // "boul"
+const STREAM_ROCK_TEXTURE: u128 = 0x726f_636b; // "rock"
+/// Rock surface texture: largest octave (metres) and Hurst exponent.
+const ROCK_TEXTURE_LARGEST_M: f64 = 0.25;
+const ROCK_TEXTURE_HURST: f64 = 0.6;
+/// Relief of the rock texture as a fraction of a rock's half-height, times irregularity.
+const ROCK_RELIEF: f64 = 0.15;
+/// Albedo variation across a rock's surface, times irregularity.
+const ROCK_ALBEDO_VARIATION: f64 = 0.5;
 
 /// The smallest fractal octave spans this many grid cells (finer would alias).
 const SMALLEST_OCTAVE_CELLS: f64 = 2.0;
@@ -40,7 +48,7 @@ const FRESH_ALBEDO_BOOST: f64 = 0.25;
 /// Placement attempts per boulder before giving up with `boulders.count`.
 const BOULDER_ATTEMPTS: usize = 200;
 /// A boulder's outline may bulge to this multiple of its semi-axes (bounds the stamp).
-const OUTLINE_BOUND: f64 = 1.35;
+const OUTLINE_BOUND: f64 = 1.45;
 /// Block sides (cells) of the max-height pyramid levels, finest first.
 pub(crate) const PYRAMID_BLOCKS: [usize; 4] = [2, 8, 32, 128];
 /// Width of the shadow edge (penumbra), in grid cells of height change along the sun ray.
@@ -119,6 +127,14 @@ impl BoulderShape {
         }
         Some(top)
     }
+}
+
+/// Fine relief and albedo across rock surfaces.
+struct RockTexture<'a> {
+    noise: &'a Fbm,
+    inv_rms: f64,
+    relief: f64,
+    albedo_variation: f64,
 }
 
 /// A square height field with its albedo and shadow maps.
@@ -218,8 +234,17 @@ impl Terrain {
             roughness: t.roughness_m,
         };
         let shapes = terrain.sample_boulders(recipe, keep_clear)?;
+        let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_ROCK_TEXTURE);
+        let rock = Fbm::new(&mut rng, ROCK_TEXTURE_LARGEST_M, SMALLEST_OCTAVE_CELLS * cell, ROCK_TEXTURE_HURST, t.size_m);
+        let rock_rms = rock.estimate_rms(t.size_m);
+        let texture = RockTexture {
+            noise: &rock,
+            inv_rms: 1.0 / rock_rms,
+            relief: ROCK_RELIEF * recipe.boulders.irregularity,
+            albedo_variation: ROCK_ALBEDO_VARIATION * recipe.boulders.irregularity,
+        };
         for (k, shape) in shapes.iter().enumerate() {
-            let top = terrain.stamp_boulder(shape, leave_out != Some(k));
+            let top = terrain.stamp_boulder(shape, &texture, leave_out != Some(k));
             terrain.boulders.push(Boulder {
                 x_m: shape.x,
                 y_m: shape.y,
@@ -296,7 +321,7 @@ impl Terrain {
     }
 
     /// Bilinear height in grid coordinates (cells from sample 0), clamped to the grid.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn height_grid(&self, gx: f32, gy: f32) -> f32 {
         bilinear(&self.heights, self.n, gx, gy)
     }
@@ -399,9 +424,9 @@ impl Terrain {
         let mut harmonics = [(0.0, 0.0, 0.0); 3];
         for (m, h) in harmonics.iter_mut().enumerate() {
             let order = (m + 2) as f64;
-            *h = (order, 0.12 * irr * rng.random::<f64>() / (m + 1) as f64, rng.random_range(0.0..std::f64::consts::TAU));
+            *h = (order, 0.2 * irr * rng.random::<f64>() / (m + 1) as f64, rng.random_range(0.0..std::f64::consts::TAU));
         }
-        let facet_count = if irr > 0.0 { 3 + rng.random_range(0..4usize) } else { 0 };
+        let facet_count = if irr > 0.0 { 4 + rng.random_range(0..5usize) } else { 0 };
         let facets = (0..facet_count)
             .map(|_| {
                 let tilt = rng.random_range(0.35f64..1.2);
@@ -410,7 +435,7 @@ impl Terrain {
                 // Support distance of the ellipsoid along n (axis-aligned approximation is
                 // enough: the facets only need to cut a believable slice).
                 let support = ((a * n[0]).powi(2) + (bb * n[1]).powi(2) + (c * n[2]).powi(2)).sqrt();
-                let frac = 1.0 - irr * rng.random_range(0.05..0.4);
+                let frac = 1.0 - irr * rng.random_range(0.05..0.5);
                 (n, support * frac)
             })
             .collect();
@@ -433,7 +458,7 @@ impl Terrain {
     }
 
     /// Stamps a boulder (if `apply`), returning its top height at its centre.
-    fn stamp_boulder(&mut self, s: &BoulderShape, apply: bool) -> f64 {
+    fn stamp_boulder(&mut self, s: &BoulderShape, texture: &RockTexture<'_>, apply: bool) -> f64 {
         let lo_i = (((s.x - s.bound - self.origin) / self.cell).floor().max(0.0)) as usize;
         let hi_i = ((((s.x + s.bound - self.origin) / self.cell).ceil()) as usize).min(self.n - 1);
         let lo_j = (((s.y - s.bound - self.origin) / self.cell).floor().max(0.0)) as usize;
@@ -445,10 +470,11 @@ impl Terrain {
                     let x = self.origin + i as f64 * self.cell;
                     if let Some(top) = s.top_at(x, y) {
                         let k = j * self.n + i;
-                        let top = top as f32;
+                        let grain = f64::from(texture.noise.at(x, y)) * texture.inv_rms;
+                        let top = (top + texture.relief * s.c * grain) as f32;
                         if top > self.heights[k] {
                             self.heights[k] = top;
-                            self.albedo[k] = s.albedo;
+                            self.albedo[k] = s.albedo * (1.0 + texture.albedo_variation * grain).max(0.3) as f32;
                         }
                     }
                 }
@@ -490,7 +516,7 @@ impl Terrain {
                     if pos < 0.0 || pos > (n - 1) as f32 {
                         f32::NEG_INFINITY
                     } else {
-                        let k0 = (pos.floor() as usize).min(n - 2);
+                        let k0 = (pos as usize).min(n - 2); // pos >= 0: truncation is floor
                         let f = pos - k0 as f32;
                         let (a, b) = (prev[k0], prev[k0 + 1]);
                         if a == f32::NEG_INFINITY || b == f32::NEG_INFINITY {
@@ -648,7 +674,7 @@ fn segment_distance_sq(x: f64, y: f64, a: &Pose2, b: &Pose2) -> f64 {
 
 /// Cell (i, j) containing grid point (gx, gy), clamped so (i + 1, j + 1) exists, with the
 /// fractions inside it.
-#[inline]
+#[inline(always)]
 fn cell_of(n: usize, gx: f32, gy: f32) -> (usize, usize, f32, f32) {
     let max = (n - 1) as f32;
     let gx = gx.clamp(0.0, max);
@@ -658,14 +684,14 @@ fn cell_of(n: usize, gx: f32, gy: f32) -> (usize, usize, f32, f32) {
     (i, j, gx - i as f32, gy - j as f32)
 }
 
-#[inline]
+#[inline(always)]
 fn lerp2(a: f32, b: f32, c: f32, d: f32, fx: f32, fy: f32) -> f32 {
     let top = a + (b - a) * fx;
     let bottom = c + (d - c) * fx;
     top + (bottom - top) * fy
 }
 
-#[inline]
+#[inline(always)]
 fn bilinear(v: &[f32], n: usize, gx: f32, gy: f32) -> f32 {
     let (i, j, fx, fy) = cell_of(n, gx, gy);
     let k = j * n + i;
