@@ -1,6 +1,144 @@
-//! Project chores: `cargo xtask <command>`.
+//! Project chores: `cargo xtask <command> [args]`.
+//!
+//! Every chore is a subcommand; the repository root is found from this crate's manifest
+//! directory, so the commands work from anywhere inside the checkout.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
 
 mod features;
 mod render;
 
-fn main() {}
+const USAGE: &str = "\
+usage: cargo xtask <command> [args]
+
+commands:
+  fis-surface [CONFIG] [--out FILE] [--n N]
+        sample the confidence surface of CONFIG's [fis] section (default
+        configs/default.toml) over an N x N grid of (time, error) (default 31), the
+        paper's Figure 7; writes CSV (time,error,performance) to FILE or stdout
+  render FIXTURE [--force]
+        render a fixture's frames into the cache under target/ (e.g. fixtures/circle)
+  features --detector surf IMAGE... --out DIR
+        detect and describe features, writing the peers' CSV formats
+  replay FIXTURE
+        the reconfigurable pipeline end to end (not yet available: issue 7)
+";
+
+/// The repository root (xtask lives one level below it).
+pub fn repo_root() -> PathBuf {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    manifest.parent().map_or_else(|| manifest.to_path_buf(), Path::to_path_buf)
+}
+
+/// Resolves a user-given path against the current directory, falling back to the repo root
+/// (so `cargo xtask render fixtures/circle` works from any subdirectory).
+pub fn resolve(path: &str) -> PathBuf {
+    let p = PathBuf::from(path);
+    if p.is_absolute() || p.exists() { p } else { repo_root().join(p) }
+}
+
+fn fis_surface(args: &[String]) -> Result<()> {
+    let mut config = None;
+    let mut out = None;
+    let mut n = 31usize;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" => out = Some(it.next().context("--out needs a file")?.clone()),
+            "--n" => {
+                let v = it.next().context("--n needs a number")?;
+                n = v.parse().with_context(|| format!("--n: `{v}` is not a whole number"))?;
+                if n < 2 {
+                    bail!("--n: the grid needs at least 2 points a side, found {n}");
+                }
+            }
+            s if s.starts_with("--") => bail!("fis-surface: unknown option `{s}`\n\n{USAGE}"),
+            s => config = Some(s.to_string()),
+        }
+    }
+    let path = resolve(config.as_deref().unwrap_or("configs/default.toml"));
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let table: toml::Table =
+        text.parse().with_context(|| format!("{}: invalid toml", path.display()))?;
+    let fis = table
+        .get("fis")
+        .and_then(|v| v.as_table())
+        .with_context(|| format!("{}: no [fis] section", path.display()))?;
+    let engine = pmslam::fuzzy::Engine::from_toml_table(fis, "fis")
+        .with_context(|| format!("{}", path.display()))?;
+    if engine.num_inputs() != 2 {
+        bail!(
+            "{}: fis-surface needs a FIS with two inputs, found {}",
+            path.display(),
+            engine.num_inputs()
+        );
+    }
+    let surface = engine.surface(0, 1, n, n, 0, &[0.0, 0.0])?;
+    let def = engine.definition();
+    let mut csv =
+        format!("{},{},{}\n", def.inputs[0].name, def.inputs[1].name, def.outputs[0].name);
+    for (j, y) in surface.y.iter().enumerate() {
+        for (i, x) in surface.x.iter().enumerate() {
+            csv.push_str(&format!("{x},{y},{}\n", surface.z[j * surface.x.len() + i]));
+        }
+    }
+    match out {
+        Some(file) => {
+            let file = PathBuf::from(file);
+            if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating {}", dir.display()))?;
+            }
+            std::fs::write(&file, csv).with_context(|| format!("writing {}", file.display()))?;
+            let (lo, hi) = surface
+                .z
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &z| (l.min(z), h.max(z)));
+            println!(
+                "wrote {} ({n} x {n} points of `{}` from {}; range [{lo:.6}, {hi:.6}])",
+                file.display(),
+                def.outputs[0].name,
+                path.display()
+            );
+        }
+        None => print!("{csv}"),
+    }
+    Ok(())
+}
+
+fn run(args: &[String]) -> Result<()> {
+    let Some((cmd, rest)) = args.split_first() else {
+        print!("{USAGE}");
+        return Ok(());
+    };
+    match cmd.as_str() {
+        "fis-surface" => fis_surface(rest),
+        "render" => render::run(rest),
+        "features" => features::run(rest),
+        "replay" => bail!(
+            "replay is not available yet: the reconfigurable pipeline lands with issue 7.\n\
+             What runs today: `cargo xtask fis-surface`, `cargo xtask render fixtures/circle`,\n\
+             `cargo xtask features --detector surf IMAGE... --out DIR`."
+        ),
+        "help" | "--help" | "-h" => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        other => bail!("unknown command `{other}`\n\n{USAGE}"),
+    }
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
