@@ -26,9 +26,9 @@ const BOUNDARY_NUDGE_M: f32 = 1e-5;
 /// Grey level of a ray that leaves the terrain without hitting it (the black lunar sky).
 const SKY_LEVEL: u8 = 0;
 /// A ray starts its march at this fraction of the horizontal reach of the hit below it (see
-/// [`Renderer::render`]): 5% short, tens of centimetres, far more than the millimetres by
+/// [`Renderer::render`]): 2% short, 4 to 15 cm, far more than the millimetres by
 /// which a column's rays leave one vertical plane.
-const COHERENCE_MARGIN: f32 = 0.95;
+const COHERENCE_MARGIN: f32 = 0.98;
 /// Entries of the tone-curve table (linear radiance to grey level, interpolated).
 const TONE_TABLE_SIZE: usize = 4096;
 
@@ -322,6 +322,11 @@ fn trace_from(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option
         return Some(Start::Miss);
     }
     let ray = Ray { o, d, terrain };
+    // 1/d per axis (unused where d = 0: that axis never exits), and which face of a block the
+    // ray leaves through: the far one (+1) when moving up the axis.
+    let inv = |x: f32| if x == 0.0 { 0.0 } else { 1.0 / x };
+    let inv_d = [inv(d[0]), inv(d[1])];
+    let next = [u32::from(d[0] > 0.0), u32::from(d[1] > 0.0)];
     let horizontal = (d[0] * d[0] + d[1] * d[1]).sqrt();
     let step = MARCH_STEP_CELLS / horizontal.max(d[2].abs() / terrain.cell_m() as f32).max(1e-6);
     let pyramid = terrain.pyramid();
@@ -340,16 +345,11 @@ fn trace_from(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option
         let (blocks, maxima) = (pyramid[level].0, &pyramid[level].1);
         let last = (blocks - 1) as u32;
         let (bi, bj) = ray.block_at(t, block, last);
-        let exit_along = |axis: usize, b: u32| {
-            if d[axis] > 0.0 {
-                ((b + 1) as f32 * block - o[axis]) / d[axis]
-            } else if d[axis] < 0.0 {
-                (b as f32 * block - o[axis]) / d[axis]
-            } else {
-                f32::INFINITY
-            }
-        };
-        let t_exit = exit_along(0, bi).min(exit_along(1, bj)).min(t1).max(t);
+        // Exit through the block's far faces: multiplications by the precomputed inverse
+        // direction (divisions dominated the loop).
+        let exit_x = if d[0] != 0.0 { ((bi + next[0]) as f32 * block - o[0]) * inv_d[0] } else { f32::INFINITY };
+        let exit_y = if d[1] != 0.0 { ((bj + next[1]) as f32 * block - o[1]) * inv_d[1] } else { f32::INFINITY };
+        let t_exit = exit_x.min(exit_y).min(t1).max(t);
         let z_lowest = (o[2] + t * d[2]).min(o[2] + t_exit * d[2]);
         let skip = z_lowest > maxima[bj as usize * blocks + bi as usize];
         if !skip && level > 0 {
@@ -528,6 +528,99 @@ mod tests {
             assert!((hit_in_rover.0 - expected_forward).abs() < 1e-3, "frame {i}");
             assert!((hit_in_rover.1 - predicted.y).abs() < 1e-3, "frame {i}");
         }
+    }
+
+    /// Brute force: tiny steps from the camera, then bisection. Independent of the pyramid.
+    fn brute_force(terrain: &crate::Terrain, o: [f32; 3], d: [f32; 3]) -> Option<f32> {
+        let f = |t: f32| o[2] + t * d[2] - terrain.height_grid(o[0] + t * d[0], o[1] + t * d[1]);
+        let cells = (terrain.samples_per_side() - 1) as f32;
+        let dt = 0.05 / (d[0].hypot(d[1])).max(1.0);
+        let mut t = 0.0;
+        while t < 50.0 {
+            let (x, y) = (o[0] + t * d[0], o[1] + t * d[1]);
+            if x < 0.0 || y < 0.0 || x > cells || y > cells {
+                return None;
+            }
+            if f(t + dt) <= 0.0 {
+                let (mut a, mut b) = (t, t + dt);
+                for _ in 0..30 {
+                    let m = 0.5 * (a + b);
+                    if f(m) > 0.0 { a = m } else { b = m }
+                }
+                return Some(b);
+            }
+            t += dt;
+        }
+        None
+    }
+
+    #[test]
+    fn pyramid_march_matches_brute_force() {
+        let scene = Scene::build(rocky()).unwrap();
+        let terrain = scene.terrain();
+        let (origin, cell) = terrain.grid_frame();
+        let mut total = 0;
+        let mut close = 0;
+        // A fan of rays from a point above the terrain, including exactly axis-aligned ones
+        // (d.x = 0 or d.y = 0: a regression, the block exit was wrong for them).
+        let o = [((-1.0 - origin) / cell) as f32, ((0.3 - origin) / cell) as f32, 1.0f32];
+        for k in 0..64 {
+            for depression_deg in [10.0f32, 20.0, 35.0, 60.0, 89.0] {
+                let az = k as f32 * std::f32::consts::TAU / 64.0;
+                let (dep, inv_cell) = (depression_deg.to_radians(), (1.0 / cell) as f32);
+                let dir = [dep.cos() * az.cos(), dep.cos() * az.sin(), -dep.sin()];
+                let dir = [if k % 16 == 4 { 0.0 } else { dir[0] }, if k % 16 == 0 { 0.0 } else { dir[1] }, dir[2]];
+                let dg = [dir[0] * inv_cell, dir[1] * inv_cell, dir[2]];
+                let fast = super::trace(terrain, o, dg, 0.0);
+                let slow = brute_force(terrain, o, dg);
+                total += 1;
+                match (fast, slow) {
+                    (Some(a), Some(b)) if (a - b).abs() < 2e-3 => close += 1,
+                    (None, None) => close += 1,
+                    other => assert!(k % 4 != 0, "axis-aligned ray {k} at {depression_deg}°: {other:?}"),
+                }
+            }
+        }
+        // One-cell steps can step over a sliver of rock that the 1/20-cell brute force finds;
+        // allow 2% of grazing rays to differ that way.
+        assert!(close * 100 >= total * 98, "{close} of {total} rays agree");
+    }
+
+    #[test]
+    fn a_coherent_start_finds_the_same_hit_as_a_full_march() {
+        let scene = Scene::build(rocky()).unwrap();
+        let rover = scene.true_pose(0).unwrap();
+        let terrain = scene.terrain();
+        let (origin, cell) = terrain.grid_frame();
+        let (mut same, mut total) = (0, 0);
+        for u in (0..128).step_by(9) {
+            let mut reach_below = 0.0f32;
+            for v in (0..128).rev() {
+                let (o, d) = scene.renderer().world_ray(&rover, u, v).unwrap();
+                let og = [((o[0] - origin) / cell) as f32, ((o[1] - origin) / cell) as f32, o[2] as f32];
+                let dg = [(d[0] / cell) as f32, (d[1] / cell) as f32, d[2] as f32];
+                let horizontal = dg[0].hypot(dg[1]);
+                let full = super::trace(terrain, og, dg, 0.0);
+                let coherent = super::trace(terrain, og, dg, super::COHERENCE_MARGIN * reach_below / horizontal);
+                reach_below = full.map_or(0.0, |t| t * horizontal);
+                total += 1;
+                match (full, coherent) {
+                    (Some(a), Some(b)) => {
+                        // Marches from different starts sample a crossing at different points,
+                        // so a steep rock face is located to a few mm either way; a skipped
+                        // occluder would put the coherent hit a whole rock further away.
+                        assert!(b - a < cell as f32, "u {u} v {v}: coherent {b} m beyond full {a} m");
+                        if (a - b).abs() < 1e-3 {
+                            same += 1;
+                        }
+                    }
+                    (None, None) => same += 1,
+                    other => panic!("u {u} v {v}: {other:?}"),
+                }
+            }
+        }
+        // Nearly all rays (99%) find the identical crossing to a millimetre.
+        assert!(same * 100 >= total * 99, "{same} of {total} rays found the same hit");
     }
 
     #[test]
