@@ -8,10 +8,13 @@
 //! - `copy_covariance/1000`: copying one 2003×2003 f64 buffer (32 MB) into another, the
 //!   bandwidth yardstick: one "touch" (read + write) of the covariance.
 //!
-//! Run: `CARGO_TARGET_DIR=/work/target-ekf cargo bench -p pmslam-ekf --bench frame`.
+//! Run: `CARGO_TARGET_DIR=/work/target-ekf cargo bench -p pmslam-ekf --bench frame`. After the
+//! runs it prints a summary: ms per frame, the fitted exponent of the cost against the state
+//! size (least-squares log-log slope over the three sizes), and the 1000-landmark frame against
+//! the bandwidth bound (20 × the copy time, i.e. touching the covariance once per measurement).
 #![allow(missing_docs)]
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 use nalgebra::Vector2;
 use pmslam_ekf::model::observe;
 use pmslam_ekf::{Ekf, EkfConfig, Measurement, Odometry, Pose2};
@@ -117,4 +120,72 @@ fn frame(c: &mut Criterion) {
 }
 
 criterion_group!(benches, frame);
-criterion_main!(benches);
+
+/// Median time (ns) of a finished benchmark, read from criterion's `estimates.json` (a plain
+/// string search: the bench has no JSON dependency).
+fn median_ns(criterion_dir: &std::path::Path, id: &str) -> Option<f64> {
+    let text =
+        std::fs::read_to_string(criterion_dir.join(id).join("new").join("estimates.json")).ok()?;
+    let median = &text[text.find("\"median\"")?..];
+    let value = &median[median.find("\"point_estimate\":")? + "\"point_estimate\":".len()..];
+    value[..value.find([',', '}'])?].trim().parse().ok()
+}
+
+/// Prints the fitted cost exponent and the bandwidth comparison from the stored medians.
+fn summary() {
+    // criterion writes to <target dir>/criterion; the bench runs from <target dir>/release/deps.
+    let Some(dir) = std::env::current_exe()
+        .ok()
+        .and_then(|exe| Some(exe.parent()?.parent()?.parent()?.join("criterion")))
+    else {
+        return;
+    };
+    let points: Vec<(f64, f64)> = MAP_SIZES
+        .iter()
+        .filter_map(|&l| Some(((3 + 2 * l) as f64, median_ns(&dir, &format!("update_frame/{l}"))?)))
+        .collect();
+    if points.len() < 2 {
+        return;
+    }
+    // Least-squares slope of ln(time) against ln(state size).
+    let k = points.len() as f64;
+    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), &(n, t)| (a + n.ln(), b + t.ln()));
+    let (mx, my) = (sx / k, sy / k);
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), &(n, t)| {
+        (a + (n.ln() - mx) * (t.ln() - my), b + (n.ln() - mx).powi(2))
+    });
+    println!("\n== summary ==");
+    for &(n, t) in &points {
+        println!("state size {n:>5}: {:.3} ms per frame of {MEASUREMENTS_PER_FRAME}", t * 1e-6);
+    }
+    println!("fitted exponent of cost vs state size (log-log slope): {:.2}", sxy / sxx);
+    let largest = points.last().map(|p| p.1).unwrap_or(f64::NAN);
+    if let Some(copy) = median_ns(&dir, "copy_covariance/1000") {
+        let bytes = (2003.0f64 * 2003.0 * 8.0) * 2.0; // one read + one write of the covariance
+        println!(
+            "copy of the 32 MB covariance: {:.3} ms ({:.1} GB/s counting read + write)",
+            copy * 1e-6,
+            bytes / copy
+        );
+        println!(
+            "bound for touching it once per measurement ({MEASUREMENTS_PER_FRAME} touches): {:.1} ms; \
+             update_frame/1000 is {:.2}x that bound and {:.2}x one touch",
+            MEASUREMENTS_PER_FRAME as f64 * copy * 1e-6,
+            largest / (MEASUREMENTS_PER_FRAME as f64 * copy),
+            largest / copy
+        );
+        if let Some(x20) = median_ns(&dir, "update_x20/1000") {
+            println!(
+                "20 single updates at 1000 landmarks: {:.1} ms ({:.2}x the once-per-measurement bound)",
+                x20 * 1e-6,
+                x20 / (MEASUREMENTS_PER_FRAME as f64 * copy)
+            );
+        }
+    }
+}
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    summary();
+}

@@ -33,7 +33,9 @@ pub struct Measurement {
     pub id: u64,
     /// The measured point in the rover frame (x forward, y left), metres.
     pub p_landmark_in_rover: [f64; 2],
-    /// The point's covariance in the rover frame (m²), symmetric positive definite.
+    /// The point's covariance in the rover frame (m²), symmetric positive definite. An
+    /// asymmetry up to 1e-9 of the trace (rounding in `J Σ Jᵀ`) is averaged away; more is an
+    /// error.
     pub covariance: [[f64; 2]; 2],
 }
 
@@ -747,4 +749,56 @@ fn check_frame(measurements: &[Measurement]) -> Result<Vec<CheckedMeasurement>, 
             Ok(checked)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn position_std_reads_the_position_block() {
+        // Position block [[4, 1], [1, 2]]: trace 6, eigenvalues 3 ± √2.
+        let cov = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 0.5]);
+        let ekf = Ekf::from_state(EkfConfig::default(), &[0.0; 3], &cov, &[]).unwrap();
+        let s = ekf.position_std();
+        // Closed forms, a few ulps apart at most.
+        assert!((s.sqrt_trace_m - 6f64.sqrt()).abs() < 1e-14);
+        assert!((s.major_axis_m - (3.0 + 2f64.sqrt()).sqrt()).abs() < 1e-14);
+    }
+
+    #[test]
+    fn nis_mean_and_normalised() {
+        let report = FrameReport {
+            frame: 1,
+            outcomes: Vec::new(),
+            accepted: 3,
+            rejected: 1,
+            unknown: 0,
+            augmented: 0,
+            pruned: Vec::new(),
+            nis_sum: 10.0,
+            nis_count: 4,
+            position_std: PositionStd { sqrt_trace_m: 0.0, major_axis_m: 0.0 },
+        };
+        assert_eq!(report.nis_mean(), Some(2.5));
+        assert_eq!(report.nis_normalised(), Some(1.25));
+        let empty = FrameReport { nis_sum: 0.0, nis_count: 0, ..report };
+        assert_eq!(empty.nis_mean(), None);
+    }
+
+    #[test]
+    fn capacity_avoids_power_of_two_strides() {
+        let mut ekf =
+            Ekf::new(EkfConfig::default(), Pose2::new(0.0, 0.0, 0.0), [[0.0; 3]; 3]).unwrap();
+        for id in 0..600 {
+            let m = Measurement {
+                id,
+                p_landmark_in_rover: [3.0, 0.0],
+                covariance: [[0.01, 0.0], [0.0, 0.01]],
+            };
+            ekf.augment(&m).unwrap();
+            assert!(!ekf.cov.nrows().is_multiple_of(CACHE_ALIAS_STRIDE));
+        }
+        assert!(ekf.cov.nrows() >= ekf.state_dim());
+    }
 }

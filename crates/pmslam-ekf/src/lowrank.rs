@@ -21,9 +21,6 @@ const TILE: usize = 256;
 /// Ranks up to this use the streaming loop (nalgebra's gemm only switches to `matrixmultiply`
 /// above 5 columns, and its fallback is slower than one fused pass).
 const STREAMING_MAX_RANK: usize = 4;
-/// Side of the sub-blocks of the transposed copy: a 32×32 block of the source (8 KiB) stays in
-/// L1 while it is written out.
-const TRANSPOSE_BLOCK: usize = 32;
 
 /// `cov[..n, ..n] += sign · w wᵀ` with the first `r` columns of `w` (n rows). `cov` is the
 /// capacity buffer (its leading dimension may exceed `n`).
@@ -99,7 +96,9 @@ fn streaming(cov: &mut DMatrix<f64>, n: usize, w: &DMatrix<f64>, r: usize, sign:
 }
 
 /// Writes the transpose of the block at `(row, col)` of size `(rows, cols)` (above the
-/// diagonal) to the mirrored block at `(col, row)`.
+/// diagonal) to the mirrored block at `(col, row)`: each destination column is one contiguous
+/// run of `cols` values, read across `cols` source columns whose cache lines are reused by the
+/// next 7 destination columns (the source tile is in L2, its `cols` active lines in L1).
 fn copy_transposed(
     cov: &mut DMatrix<f64>,
     (row, col): (usize, usize),
@@ -107,21 +106,10 @@ fn copy_transposed(
 ) {
     let ld = cov.nrows();
     let data = cov.as_mut_slice();
-    let mut bi = 0;
-    while bi < rows {
-        let bi_end = (bi + TRANSPOSE_BLOCK).min(rows);
-        let mut bj = 0;
-        while bj < cols {
-            let bj_end = (bj + TRANSPOSE_BLOCK).min(cols);
-            for x in bi..bi_end {
-                // Destination column row + x, rows col + bj .. col + bj_end (contiguous).
-                let dst_col = row + x;
-                for y in bj..bj_end {
-                    data[(col + y) + dst_col * ld] = data[(row + x) + (col + y) * ld];
-                }
-            }
-            bj = bj_end;
+    for x in 0..rows {
+        let dst_start = col + (row + x) * ld;
+        for y in 0..cols {
+            data[dst_start + y] = data[(row + x) + (col + y) * ld];
         }
-        bi = bi_end;
     }
 }
