@@ -70,6 +70,22 @@
 //! implementation in `tests/dense_reference.rs`), but P is read and written once per frame
 //! rather than once per measurement: O(n²) per frame plus ≈ 2·m·n² flops.
 //!
+//! # Consistency, and what the gate does to it
+//!
+//! `tests/consistency.rs` runs the paper's circular traverse (radius 10 m, 145 steps, 150 ground
+//! landmarks, a 2-7.5 m × 30° sensor footprint) 50 times with noise drawn from the filter's own
+//! models: the pose NEES averaged over the runs stays inside its two-sided 95 % bounds
+//! ([2.36, 3.72] for 3 dof) at ≥ 90 % of the steps, and so does the NIS averaged over each
+//! step's measurements (bounds from χ²(2·count) / count, see [`stats`]). Two caveats, both
+//! measured there:
+//!
+//! - With large heading uncertainty (e.g. 1°/m of heading drift) the EKF shows its known
+//!   over-confidence from linearising the heading (NEES ≈ 3.5 instead of 3).
+//! - A 95 % gate on clean Gaussian data rejects ≈ 6 % of the measurements (5 % plus the effect
+//!   of the missed corrections) and leaves the filter slightly over-confident; gate to reject
+//!   outliers, not as a matter of course at 95 %, or use a wider gate
+//!   ([`stats::chi_square_quantile`] gives any other level).
+//!
 //! Start from [`Ekf`] and [`EkfConfig`]; the models and their Jacobians are in [`model`], the
 //! chi-square functions for gates and consistency bounds in [`stats`].
 #![deny(missing_docs)]
