@@ -14,7 +14,9 @@ fn render(c: &mut Criterion) {
     let Ok(scene) = Scene::build(recipe) else { return };
     let mut group = c.benchmark_group("render");
     group.sample_size(20);
-    group.bench_function("circle_frame_512", |b| b.iter(|| black_box(scene.render_frame(black_box(36)))));
+    group.bench_function("circle_frame_512", |b| {
+        b.iter(|| black_box(scene.render_frame(black_box(36))))
+    });
     group.finish();
 }
 

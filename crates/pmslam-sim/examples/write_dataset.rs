@@ -10,7 +10,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let force = args.iter().any(|a| a == "--force");
     let start = Instant::now();
-    let dir = pmslam_sim::dataset::ensure_rendered_with_progress(recipe.as_ref(), cache.as_ref(), force, &|_, _| {})?;
+    let dir = pmslam_sim::dataset::ensure_rendered_with_progress(
+        recipe.as_ref(),
+        cache.as_ref(),
+        force,
+        &|_, _| {},
+    )?;
     println!("{} in {:.2} s", dir.display(), start.elapsed().as_secs_f64());
     Ok(())
 }

@@ -157,13 +157,20 @@ pub fn write_dataset(scene: &Scene, dir: &Path, progress: &(dyn Fn() + Sync)) ->
     })?;
 
     let paths = scene.paths();
-    let mut odometry = String::from("# commanded odometry (planned path, planar: z = 0): timestamp tx ty tz qx qy qz qw\n");
-    let mut truth = String::from("# true rover pose on the terrain: timestamp tx ty tz qx qy qz qw\n");
+    let mut odometry = String::from(
+        "# commanded odometry (planned path, planar: z = 0): timestamp tx ty tz qx qy qz qw\n",
+    );
+    let mut truth =
+        String::from("# true rover pose on the terrain: timestamp tx ty tz qx qy qz qw\n");
     for (i, (cmd, t)) in paths.commanded.iter().zip(&paths.timestamps_s).enumerate() {
         odometry.push_str(&tum_row(*t, [cmd.x_m, cmd.y_m, 0.0], cmd.yaw_rad));
         odometry.push('\n');
         let rover = scene.true_pose(i)?;
-        truth.push_str(&tum_row(*t, [rover.pose.x_m, rover.pose.y_m, rover.z_m], rover.pose.yaw_rad));
+        truth.push_str(&tum_row(
+            *t,
+            [rover.pose.x_m, rover.pose.y_m, rover.z_m],
+            rover.pose.yaw_rad,
+        ));
         truth.push('\n');
     }
     write_text(&dir.join(ODOMETRY_FILE), &odometry)?;
@@ -207,7 +214,10 @@ pub fn write_dataset(scene: &Scene, dir: &Path, progress: &(dyn Fn() + Sync)) ->
     };
     let text = toml::to_string(&manifest)
         .map_err(|e| Error::Parse { origin: MANIFEST_FILE.into(), message: e.to_string() })?;
-    write_text(&dir.join(MANIFEST_FILE), &format!("# pmslam dataset: see docs/dataset-format.md\n{text}"))
+    write_text(
+        &dir.join(MANIFEST_FILE),
+        &format!("# pmslam dataset: see docs/dataset-format.md\n{text}"),
+    )
 }
 
 /// The cache folder a recipe renders into: `<cache_root>/pmslam-sim/<name>-<key>`.
@@ -235,7 +245,11 @@ pub fn ensure_rendered_with_progress(
     force: bool,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<PathBuf, Error> {
-    let file = if recipe_path.is_dir() { recipe_path.join(RECIPE_FILE) } else { recipe_path.to_path_buf() };
+    let file = if recipe_path.is_dir() {
+        recipe_path.join(RECIPE_FILE)
+    } else {
+        recipe_path.to_path_buf()
+    };
     let recipe = Recipe::from_path(&file)?;
     let dir = cache_dir(&recipe, cache_root)?;
     if !force && dir.join(MANIFEST_FILE).is_file() {
@@ -245,7 +259,11 @@ pub fn ensure_rendered_with_progress(
     fs::create_dir_all(&parent).map_err(io(&parent))?;
     // Render into a private folder and rename it into place, so a crash or a concurrent run
     // never leaves a half-written dataset where the cache looks.
-    let tmp = parent.join(format!(".tmp-{}-{}", std::process::id(), dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()));
+    let tmp = parent.join(format!(
+        ".tmp-{}-{}",
+        std::process::id(),
+        dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+    ));
     if tmp.exists() {
         fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
     }
@@ -298,7 +316,10 @@ fn shrink(image: &GrayImage, factor: u32) -> GrayImage {
         let mut sum = 0u32;
         for dy in 0..factor {
             for dx in 0..factor {
-                let (sx, sy) = ((x * factor + dx).min(image.width().saturating_sub(1)), (y * factor + dy).min(image.height().saturating_sub(1)));
+                let (sx, sy) = (
+                    (x * factor + dx).min(image.width().saturating_sub(1)),
+                    (y * factor + dy).min(image.height().saturating_sub(1)),
+                );
                 sum += u32::from(image.get_pixel(sx, sy).0[0]);
             }
         }

@@ -135,12 +135,21 @@ impl Scene {
         Self::build_inner(recipe, None)
     }
 
-    pub(crate) fn build_inner(recipe: Recipe, leave_out_boulder: Option<usize>) -> Result<Self, Error> {
+    pub(crate) fn build_inner(
+        recipe: Recipe,
+        leave_out_boulder: Option<usize>,
+    ) -> Result<Self, Error> {
         recipe.validate()?;
         let paths = Paths::from_recipe(&recipe)?;
         let terrain = Terrain::generate_inner(&recipe, &paths.commanded, leave_out_boulder)?;
         let camera = recipe.camera.camera()?;
-        let renderer = Renderer::new(camera, &terrain, recipe.render.clone(), recipe.terrain.albedo, recipe.seed)?;
+        let renderer = Renderer::new(
+            camera,
+            &terrain,
+            recipe.render.clone(),
+            recipe.terrain.albedo,
+            recipe.seed,
+        )?;
         Ok(Self { recipe, paths, terrain, renderer })
     }
 

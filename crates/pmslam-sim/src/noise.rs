@@ -33,7 +33,13 @@ const MAX_LATTICE_VALUES: usize = 64 * 1024 * 1024;
 impl Fbm {
     /// Octaves from `largest_m` down to `smallest_m` (halving), amplitude ∝ wavelength^hurst,
     /// covering a square domain of side `extent_m` centred on the origin without repeating.
-    pub(crate) fn new(rng: &mut Pcg64, largest_m: f64, smallest_m: f64, hurst: f64, extent_m: f64) -> Self {
+    pub(crate) fn new(
+        rng: &mut Pcg64,
+        largest_m: f64,
+        smallest_m: f64,
+        hurst: f64,
+        extent_m: f64,
+    ) -> Self {
         let mut octaves = Vec::new();
         let mut wavelength = largest_m;
         let mut k = 0usize;
@@ -73,8 +79,8 @@ impl Fbm {
         let mut sq = 0.0;
         for j in 0..SIDE {
             for i in 0..SIDE {
-                // Irrational offsets keep the probe points off the lattice nodes.
-                let v = f64::from(self.at((i as f64 + 0.318) * step, (j as f64 + 0.577) * step));
+                // Offsets keep the probe points off the lattice nodes.
+                let v = f64::from(self.at((i as f64 + 0.3) * step, (j as f64 + 0.6) * step));
                 sum += v;
                 sq += v * v;
             }

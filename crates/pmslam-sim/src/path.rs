@@ -91,7 +91,8 @@ impl Paths {
                 (0..n)
                     .map(|i| {
                         // Start at the southernmost point heading east, counter-clockwise.
-                        let phi = -std::f64::consts::FRAC_PI_2 + std::f64::consts::TAU * i as f64 / n as f64;
+                        let phi = -std::f64::consts::FRAC_PI_2
+                            + std::f64::consts::TAU * i as f64 / n as f64;
                         Pose2 {
                             x_m: p.centre_x_m + r * phi.cos(),
                             y_m: p.centre_y_m + r * phi.sin(),
@@ -115,7 +116,9 @@ impl Paths {
                     })
                     .collect()
             }
-            PathKind::FigureEight => figure_eight(p.radius_m.unwrap_or(0.0), p.centre_x_m, p.centre_y_m, n),
+            PathKind::FigureEight => {
+                figure_eight(p.radius_m.unwrap_or(0.0), p.centre_x_m, p.centre_y_m, n)
+            }
         };
         let timestamps_s = (0..n).map(|i| i as f64 * p.period_s).collect();
         let truth = apply_slip(recipe, &commanded)?;
@@ -135,7 +138,7 @@ impl Paths {
                 for c in corners {
                     let [x, y] = pose.world_from_rover(c);
                     let reach = x.abs().max(y.abs()) + FOOTPRINT_MARGIN_M;
-                    if !(reach <= half) {
+                    if reach.is_nan() || reach > half {
                         return Err(Error::Invalid {
                             key: key.into(),
                             message: format!(
@@ -207,7 +210,8 @@ fn apply_slip(recipe: &Recipe, commanded: &[Pose2]) -> Result<Vec<Pose2>, Error>
     let p = &recipe.path;
     let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_SLIP);
     let normal = |key: &str, mean: f64, sd: f64| {
-        Normal::new(mean, sd).map_err(|e| Error::Invalid { key: key.into(), message: e.to_string() })
+        Normal::new(mean, sd)
+            .map_err(|e| Error::Invalid { key: key.into(), message: e.to_string() })
     };
     let slip = normal("path.slip_sigma", p.slip_mean, p.slip_sigma)?;
     let heading = normal("path.heading_sigma_deg", 0.0, p.heading_sigma_deg.to_radians())?;

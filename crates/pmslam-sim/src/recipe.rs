@@ -233,9 +233,10 @@ impl Recipe {
     ///
     /// `origin` names the source in errors (a file name or `"<string>"`).
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, Error> {
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| Error::Parse { origin: origin.into(), message: e.to_string() })?;
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| Error::Parse {
+            origin: origin.into(),
+            message: e.to_string(),
+        })?;
         let recipe = Self::from_table(table, origin)?;
         recipe.validate()?;
         Ok(recipe)
@@ -256,7 +257,10 @@ impl Recipe {
         if let Some(key) = table.keys().find(|k| !TOP_KEYS.contains(&k.as_str())) {
             return Err(Error::Invalid {
                 key: key.clone(),
-                message: format!("unknown key in {origin} (expected one of {})", TOP_KEYS.join(", ")),
+                message: format!(
+                    "unknown key in {origin} (expected one of {})",
+                    TOP_KEYS.join(", ")
+                ),
             });
         }
         fn take<T: serde::de::DeserializeOwned>(
@@ -291,7 +295,8 @@ impl Recipe {
 
     /// The recipe as canonical TOML (no comments, fixed key order): what the cache key hashes.
     pub fn to_canonical_toml(&self) -> Result<String, Error> {
-        toml::to_string(self).map_err(|e| Error::Parse { origin: "recipe".into(), message: e.to_string() })
+        toml::to_string(self)
+            .map_err(|e| Error::Parse { origin: "recipe".into(), message: e.to_string() })
     }
 
     /// Checks every range, then that boulders fit and the path (commanded and true) keeps the
@@ -341,7 +346,9 @@ impl Recipe {
         // "More boulders than fit": by their expected footprint (mean r² of the power law),
         // boulders may cover at most MAX_BOULDER_COVER of the terrain; rejection sampling of
         // non-overlapping rocks gets slow and then fails well before packing limits.
-        let cover = b.count as f64 * std::f64::consts::PI * mean_square_radius(b.min_radius_m, b.max_radius_m, b.slope)
+        let cover = b.count as f64
+            * std::f64::consts::PI
+            * mean_square_radius(b.min_radius_m, b.max_radius_m, b.slope)
             / (t.size_m * t.size_m);
         if cover > MAX_BOULDER_COVER {
             return invalid(
@@ -364,7 +371,10 @@ impl Recipe {
         if !(s.elevation_deg > 0.0 && s.elevation_deg <= 90.0) {
             return invalid(
                 "sun.elevation_deg",
-                format!("the sun must be above the horizon: expected (0, 90], found {}", s.elevation_deg),
+                format!(
+                    "the sun must be above the horizon: expected (0, 90], found {}",
+                    s.elevation_deg
+                ),
             );
         }
 
@@ -379,7 +389,10 @@ impl Recipe {
 
         let p = &self.path;
         if p.frames == 0 || p.frames > MAX_FRAMES {
-            return invalid("path.frames", format!("expected 1..={MAX_FRAMES}, found {}", p.frames));
+            return invalid(
+                "path.frames",
+                format!("expected 1..={MAX_FRAMES}, found {}", p.frames),
+            );
         }
         positive("path.period_s", p.period_s)?;
         finite("path.heading_deg", p.heading_deg)?;
@@ -391,10 +404,16 @@ impl Recipe {
         non_negative("path.lateral_sigma", p.lateral_sigma)?;
         match p.kind {
             PathKind::Circle | PathKind::FigureEight => {
-                positive("path.radius_m", p.radius_m.ok_or_else(|| missing_for("path.radius_m", p.kind))?)?;
+                positive(
+                    "path.radius_m",
+                    p.radius_m.ok_or_else(|| missing_for("path.radius_m", p.kind))?,
+                )?;
             }
             PathKind::Line => {
-                positive("path.length_m", p.length_m.ok_or_else(|| missing_for("path.length_m", p.kind))?)?;
+                positive(
+                    "path.length_m",
+                    p.length_m.ok_or_else(|| missing_for("path.length_m", p.kind))?,
+                )?;
             }
         }
         let paths = crate::path::Paths::from_recipe(self)?;
@@ -411,7 +430,7 @@ impl CameraSection {
         in_range("camera.hfov_deg", self.hfov_deg, 0.0, 180.0, false, false)?;
         in_range("camera.vfov_deg", self.vfov_deg, 0.0, 180.0, false, false)?;
         for (key, v) in [("camera.width_px", self.width_px), ("camera.height_px", self.height_px)] {
-            if v < 2 || v > MAX_IMAGE_SIDE_PX {
+            if !(2..=MAX_IMAGE_SIDE_PX).contains(&v) {
                 return invalid(key, format!("expected 2..={MAX_IMAGE_SIDE_PX}, found {v}"));
             }
         }
@@ -480,7 +499,11 @@ fn positive(key: &str, v: f64) -> Result<(), Error> {
 }
 
 fn non_negative(key: &str, v: f64) -> Result<(), Error> {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { invalid(key, format!("must be >= 0, found {v}")) }
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        invalid(key, format!("must be >= 0, found {v}"))
+    }
 }
 
 fn at_most(key: &str, v: usize, max: usize) -> Result<(), Error> {
@@ -488,10 +511,21 @@ fn at_most(key: &str, v: usize, max: usize) -> Result<(), Error> {
 }
 
 fn ordered(lo_key: &str, lo: f64, hi_key: &str, hi: f64) -> Result<(), Error> {
-    if lo <= hi { Ok(()) } else { invalid(hi_key, format!("must be >= {lo_key} = {lo}, found {hi}")) }
+    if lo <= hi {
+        Ok(())
+    } else {
+        invalid(hi_key, format!("must be >= {lo_key} = {lo}, found {hi}"))
+    }
 }
 
-fn in_range(key: &str, v: f64, lo: f64, hi: f64, lo_closed: bool, hi_closed: bool) -> Result<(), Error> {
+fn in_range(
+    key: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    lo_closed: bool,
+    hi_closed: bool,
+) -> Result<(), Error> {
     let above = if lo_closed { v >= lo } else { v > lo };
     let below = if hi_closed { v <= hi } else { v < hi };
     if v.is_finite() && above && below {

@@ -88,7 +88,13 @@ impl Tone {
 
 impl Renderer {
     /// Precomputes every pixel's ray (from `camera.ray_in_rover`) and the exposure.
-    pub fn new(camera: Camera, terrain: &Terrain, settings: RenderSection, mean_albedo: f64, seed: u64) -> Result<Self, Error> {
+    pub fn new(
+        camera: Camera,
+        terrain: &Terrain,
+        settings: RenderSection,
+        mean_albedo: f64,
+        seed: u64,
+    ) -> Result<Self, Error> {
         let [w, h] = camera.image_size_px();
         let mut rays_in_rover = Vec::with_capacity(w as usize * h as usize);
         for v in 0..h {
@@ -107,7 +113,8 @@ impl Renderer {
         let mu = (camera.pitch_rad() as f32).sin().max(0.05);
         let flat_direct = lunar_lambert(mu0, mu, lambda);
         let ambient = settings.ambient as f32;
-        let gain = settings.brightness as f32 / (mean_albedo as f32 * flat_direct * (1.0 + ambient)).max(1e-6);
+        let gain = settings.brightness as f32
+            / (mean_albedo as f32 * flat_direct * (1.0 + ambient)).max(1e-6);
         Ok(Self {
             camera,
             rays_in_rover,
@@ -191,12 +198,17 @@ impl Renderer {
         let (s, c) = rover.pose.yaw_rad.sin_cos();
         let (s, c) = (s as f32, c as f32);
         let inv_cell = (1.0 / cell) as f32;
-        let noise = Normal::new(0.0f32, self.settings.noise_sigma as f32).ok().filter(|_| self.settings.noise_sigma > 0.0);
+        let noise = Normal::new(0.0f32, self.settings.noise_sigma as f32)
+            .ok()
+            .filter(|_| self.settings.noise_sigma > 0.0);
         let columns: Vec<Vec<u8>> = (0..w)
             .into_par_iter()
             .map(|u| {
                 let mut rng = noise.map(|_| {
-                    Pcg64::new(u128::from(self.seed) ^ STREAM_NOISE, (u128::from(frame_index) << 32) | u as u128)
+                    Pcg64::new(
+                        u128::from(self.seed) ^ STREAM_NOISE,
+                        (u128::from(frame_index) << 32) | u as u128,
+                    )
                 });
                 let mut column = vec![SKY_LEVEL; h];
                 // Horizontal distance (grid cells) of the last hit below, or 0.
@@ -206,12 +218,17 @@ impl Renderer {
                     let dw = [c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]];
                     let dg = [dw[0] * inv_cell, dw[1] * inv_cell, dw[2]];
                     let horizontal = (dg[0] * dg[0] + dg[1] * dg[1]).sqrt();
-                    let t_min = if horizontal > 0.0 { COHERENCE_MARGIN * reach_below / horizontal } else { 0.0 };
+                    let t_min = if horizontal > 0.0 {
+                        COHERENCE_MARGIN * reach_below / horizontal
+                    } else {
+                        0.0
+                    };
                     let hit = trace(terrain, og, dg, t_min);
                     let mut level = match hit {
                         Some(t) => {
                             reach_below = t * horizontal;
-                            let radiance = self.shade(terrain, [og[0] + t * dg[0], og[1] + t * dg[1]], dw);
+                            let radiance =
+                                self.shade(terrain, [og[0] + t * dg[0], og[1] + t * dg[1]], dw);
                             self.tone.map(self.gain * radiance)
                         }
                         None => {
@@ -234,7 +251,8 @@ impl Renderer {
                 buf[v * w + u] = p;
             }
         }
-        GrayImage::from_raw(w as u32, h as u32, buf).unwrap_or_else(|| GrayImage::new(w as u32, h as u32))
+        GrayImage::from_raw(w as u32, h as u32, buf)
+            .unwrap_or_else(|| GrayImage::new(w as u32, h as u32))
     }
 
     /// Radiance at a hit (grid coordinates), seen along world direction `d`.
@@ -247,7 +265,11 @@ impl Renderer {
         let mu0 = dot(n, self.sun);
         let mu = (-dot(n, d)).max(1e-3);
         let (albedo, lit) = terrain.albedo_lit_grid(g[0], g[1]);
-        let direct = if mu0 > 0.0 { lunar_lambert(mu0, mu, self.settings.lunar_lambert as f32) } else { 0.0 };
+        let direct = if mu0 > 0.0 {
+            lunar_lambert(mu0, mu, self.settings.lunar_lambert as f32)
+        } else {
+            0.0
+        };
         albedo * (lit * direct + self.settings.ambient as f32 * self.flat_direct)
     }
 }
@@ -318,7 +340,7 @@ fn trace_from(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option
         t1 = t1.min((h_hi - o[2]) / d[2]);
     }
     t0 = t0.max(t_min);
-    if !(t0 <= t1) {
+    if t0.is_nan() || t1.is_nan() || t0 > t1 {
         return Some(Start::Miss);
     }
     let ray = Ray { o, d, terrain };
@@ -347,8 +369,16 @@ fn trace_from(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option
         let (bi, bj) = ray.block_at(t, block, last);
         // Exit through the block's far faces: multiplications by the precomputed inverse
         // direction (divisions dominated the loop).
-        let exit_x = if d[0] != 0.0 { ((bi + next[0]) as f32 * block - o[0]) * inv_d[0] } else { f32::INFINITY };
-        let exit_y = if d[1] != 0.0 { ((bj + next[1]) as f32 * block - o[1]) * inv_d[1] } else { f32::INFINITY };
+        let exit_x = if d[0] != 0.0 {
+            ((bi + next[0]) as f32 * block - o[0]) * inv_d[0]
+        } else {
+            f32::INFINITY
+        };
+        let exit_y = if d[1] != 0.0 {
+            ((bj + next[1]) as f32 * block - o[1]) * inv_d[1]
+        } else {
+            f32::INFINITY
+        };
         let t_exit = exit_x.min(exit_y).min(t1).max(t);
         let z_lowest = (o[2] + t * d[2]).min(o[2] + t_exit * d[2]);
         let skip = z_lowest > maxima[bj as usize * blocks + bi as usize];
@@ -409,7 +439,8 @@ impl Ray<'_> {
     /// Height of the ray above the terrain at distance t.
     #[inline(always)]
     fn f(&self, t: f32) -> f32 {
-        self.o[2] + t * self.d[2] - self.terrain.height_grid(self.o[0] + t * self.d[0], self.o[1] + t * self.d[1])
+        self.o[2] + t * self.d[2]
+            - self.terrain.height_grid(self.o[0] + t * self.d[0], self.o[1] + t * self.d[1])
     }
 
     /// Indices of the block (side `block` cells) holding the ray's point at t, clamped.
@@ -469,14 +500,18 @@ mod tests {
         let mut checked = 0;
         for (k, b) in scene.terrain().boulders().iter().enumerate() {
             // The top of the rock at its centre: a point on the rendered surface.
-            let Some([u, v]) = scene.renderer().project_world(&rover, [b.x_m, b.y_m, b.top_z_m]) else { continue };
+            let Some([u, v]) = scene.renderer().project_world(&rover, [b.x_m, b.y_m, b.top_z_m])
+            else {
+                continue;
+            };
             let (w, h) = (f64::from(recipe.camera.width_px), f64::from(recipe.camera.height_px));
             if !(u >= 1.0 && v >= 1.0 && u <= w - 2.0 && v <= h - 2.0) || b.radius_m < 0.06 {
                 continue;
             }
             assert!(camera.contains_pixel(u, v));
             // Its blob: the pixels that change when this one boulder is left out of the scene.
-            let without = Scene::build_inner(recipe.clone(), Some(k)).unwrap().render_frame(0).unwrap();
+            let without =
+                Scene::build_inner(recipe.clone(), Some(k)).unwrap().render_frame(0).unwrap();
             let (pu, pv) = (u.round() as u32, v.round() as u32);
             assert_ne!(
                 frame.get_pixel(pu, pv),
@@ -569,7 +604,11 @@ mod tests {
                 let az = k as f32 * std::f32::consts::TAU / 64.0;
                 let (dep, inv_cell) = (depression_deg.to_radians(), (1.0 / cell) as f32);
                 let dir = [dep.cos() * az.cos(), dep.cos() * az.sin(), -dep.sin()];
-                let dir = [if k % 16 == 4 { 0.0 } else { dir[0] }, if k % 16 == 0 { 0.0 } else { dir[1] }, dir[2]];
+                let dir = [
+                    if k % 16 == 4 { 0.0 } else { dir[0] },
+                    if k % 16 == 0 { 0.0 } else { dir[1] },
+                    dir[2],
+                ];
                 let dg = [dir[0] * inv_cell, dir[1] * inv_cell, dir[2]];
                 let fast = super::trace(terrain, o, dg, 0.0);
                 let slow = brute_force(terrain, o, dg);
@@ -577,7 +616,9 @@ mod tests {
                 match (fast, slow) {
                     (Some(a), Some(b)) if (a - b).abs() < 2e-3 => close += 1,
                     (None, None) => close += 1,
-                    other => assert!(k % 4 != 0, "axis-aligned ray {k} at {depression_deg}°: {other:?}"),
+                    other => {
+                        assert!(k % 4 != 0, "axis-aligned ray {k} at {depression_deg}°: {other:?}")
+                    }
                 }
             }
         }
@@ -597,11 +638,17 @@ mod tests {
             let mut reach_below = 0.0f32;
             for v in (0..128).rev() {
                 let (o, d) = scene.renderer().world_ray(&rover, u, v).unwrap();
-                let og = [((o[0] - origin) / cell) as f32, ((o[1] - origin) / cell) as f32, o[2] as f32];
+                let og =
+                    [((o[0] - origin) / cell) as f32, ((o[1] - origin) / cell) as f32, o[2] as f32];
                 let dg = [(d[0] / cell) as f32, (d[1] / cell) as f32, d[2] as f32];
                 let horizontal = dg[0].hypot(dg[1]);
                 let full = super::trace(terrain, og, dg, 0.0);
-                let coherent = super::trace(terrain, og, dg, super::COHERENCE_MARGIN * reach_below / horizontal);
+                let coherent = super::trace(
+                    terrain,
+                    og,
+                    dg,
+                    super::COHERENCE_MARGIN * reach_below / horizontal,
+                );
                 reach_below = full.map_or(0.0, |t| t * horizontal);
                 total += 1;
                 match (full, coherent) {
@@ -609,7 +656,10 @@ mod tests {
                         // Marches from different starts sample a crossing at different points,
                         // so a steep rock face is located to a few mm either way; a skipped
                         // occluder would put the coherent hit a whole rock further away.
-                        assert!(b - a < cell as f32, "u {u} v {v}: coherent {b} m beyond full {a} m");
+                        assert!(
+                            b - a < cell as f32,
+                            "u {u} v {v}: coherent {b} m beyond full {a} m"
+                        );
                         if (a - b).abs() < 1e-3 {
                             same += 1;
                         }

@@ -184,7 +184,8 @@ impl Terrain {
 
         // Fractal ground, rescaled to exactly `roughness_m` RMS about a zero mean.
         let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_GROUND);
-        let ground = Fbm::new(&mut rng, t.largest_scale_m, SMALLEST_OCTAVE_CELLS * cell, t.hurst, t.size_m);
+        let ground =
+            Fbm::new(&mut rng, t.largest_scale_m, SMALLEST_OCTAVE_CELLS * cell, t.hurst, t.size_m);
         let mut heights = vec![0.0f32; n * n];
         heights.par_chunks_mut(n).enumerate().for_each(|(j, row)| {
             let y = coord(j);
@@ -199,7 +200,13 @@ impl Terrain {
 
         // Albedo: unit-RMS fractal noise around the mean.
         let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_ALBEDO);
-        let speckle = Fbm::new(&mut rng, ALBEDO_LARGEST_M, SMALLEST_OCTAVE_CELLS * cell, ALBEDO_HURST, t.size_m);
+        let speckle = Fbm::new(
+            &mut rng,
+            ALBEDO_LARGEST_M,
+            SMALLEST_OCTAVE_CELLS * cell,
+            ALBEDO_HURST,
+            t.size_m,
+        );
         let mut albedo = vec![0.0f32; n * n];
         albedo.par_chunks_mut(n).enumerate().for_each(|(j, row)| {
             let y = coord(j);
@@ -235,7 +242,13 @@ impl Terrain {
         };
         let shapes = terrain.sample_boulders(recipe, keep_clear)?;
         let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_ROCK_TEXTURE);
-        let rock = Fbm::new(&mut rng, ROCK_TEXTURE_LARGEST_M, SMALLEST_OCTAVE_CELLS * cell, ROCK_TEXTURE_HURST, t.size_m);
+        let rock = Fbm::new(
+            &mut rng,
+            ROCK_TEXTURE_LARGEST_M,
+            SMALLEST_OCTAVE_CELLS * cell,
+            ROCK_TEXTURE_HURST,
+            t.size_m,
+        );
         let rock_rms = rock.estimate_rms(t.size_m);
         let texture = RockTexture {
             noise: &rock,
@@ -332,7 +345,14 @@ impl Terrain {
         let (i, j, fx, fy) = cell_of(self.n, gx, gy);
         let k = j * self.n + i;
         let n = self.n;
-        let a = lerp2(self.albedo[k], self.albedo[k + 1], self.albedo[k + n], self.albedo[k + n + 1], fx, fy);
+        let a = lerp2(
+            self.albedo[k],
+            self.albedo[k + 1],
+            self.albedo[k + n],
+            self.albedo[k + n + 1],
+            fx,
+            fy,
+        );
         let l = lerp2(
             f32::from(self.lit[k]),
             f32::from(self.lit[k + 1]),
@@ -353,11 +373,16 @@ impl Terrain {
         &self.pyramid
     }
 
-    fn sample_boulders(&self, recipe: &Recipe, keep_clear: &[Pose2]) -> Result<Vec<BoulderShape>, Error> {
+    fn sample_boulders(
+        &self,
+        recipe: &Recipe,
+        keep_clear: &[Pose2],
+    ) -> Result<Vec<BoulderShape>, Error> {
         let b = &recipe.boulders;
         let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_BOULDERS);
-        let mut radii: Vec<f64> =
-            (0..b.count).map(|_| power_law(&mut rng, b.min_radius_m, b.max_radius_m, b.slope)).collect();
+        let mut radii: Vec<f64> = (0..b.count)
+            .map(|_| power_law(&mut rng, b.min_radius_m, b.max_radius_m, b.slope))
+            .collect();
         // Largest first: they are the hardest to fit.
         radii.sort_by(|p, q| q.total_cmp(p));
         let half = self.half_size_m();
@@ -367,7 +392,9 @@ impl Terrain {
         let clearance_sq = |x: f64, y: f64, r: f64| {
             let need = b.path_clearance_m + r;
             keep_clear.windows(2).any(|w| segment_distance_sq(x, y, &w[0], &w[1]) < need * need)
-                || keep_clear.iter().any(|p| (p.x_m - x).powi(2) + (p.y_m - y).powi(2) < need * need)
+                || keep_clear
+                    .iter()
+                    .any(|p| (p.x_m - x).powi(2) + (p.y_m - y).powi(2) < need * need)
         };
         for (placed, &r) in radii.iter().enumerate() {
             let bound = r * OUTLINE_BOUND;
@@ -410,7 +437,14 @@ impl Terrain {
         Ok(shapes)
     }
 
-    fn boulder_shape(&self, recipe: &Recipe, rng: &mut Pcg64, x: f64, y: f64, r: f64) -> BoulderShape {
+    fn boulder_shape(
+        &self,
+        recipe: &Recipe,
+        rng: &mut Pcg64,
+        x: f64,
+        y: f64,
+        r: f64,
+    ) -> BoulderShape {
         let b = &recipe.boulders;
         let irr = b.irregularity;
         let a = r;
@@ -424,7 +458,11 @@ impl Terrain {
         let mut harmonics = [(0.0, 0.0, 0.0); 3];
         for (m, h) in harmonics.iter_mut().enumerate() {
             let order = (m + 2) as f64;
-            *h = (order, 0.2 * irr * rng.random::<f64>() / (m + 1) as f64, rng.random_range(0.0..std::f64::consts::TAU));
+            *h = (
+                order,
+                0.2 * irr * rng.random::<f64>() / (m + 1) as f64,
+                rng.random_range(0.0..std::f64::consts::TAU),
+            );
         }
         let facet_count = if irr > 0.0 { 4 + rng.random_range(0..5usize) } else { 0 };
         let facets = (0..facet_count)
@@ -434,7 +472,8 @@ impl Terrain {
                 let n = [tilt.sin() * az.cos(), tilt.sin() * az.sin(), tilt.cos()];
                 // Support distance of the ellipsoid along n (axis-aligned approximation is
                 // enough: the facets only need to cut a believable slice).
-                let support = ((a * n[0]).powi(2) + (bb * n[1]).powi(2) + (c * n[2]).powi(2)).sqrt();
+                let support =
+                    ((a * n[0]).powi(2) + (bb * n[1]).powi(2) + (c * n[2]).powi(2)).sqrt();
                 let frac = 1.0 - irr * rng.random_range(0.05..0.5);
                 (n, support * frac)
             })
@@ -474,7 +513,8 @@ impl Terrain {
                         let top = (top + texture.relief * s.c * grain) as f32;
                         if top > self.heights[k] {
                             self.heights[k] = top;
-                            self.albedo[k] = s.albedo * (1.0 + texture.albedo_variation * grain).max(0.3) as f32;
+                            self.albedo[k] =
+                                s.albedo * (1.0 + texture.albedo_variation * grain).max(0.3) as f32;
                         }
                     }
                 }
@@ -501,9 +541,12 @@ impl Terrain {
         let slope_per_step = (minor / major.abs()) as f32; // minor-axis cells per major step
         let drop = (self.cell * (horiz / major.abs()) * sz / horiz) as f32; // metres per step
         let soft = PENUMBRA_CELLS * drop.max(1e-6);
-        let idx = |major_i: usize, minor_i: usize| if x_major { minor_i * n + major_i } else { major_i * n + minor_i };
+        let idx = |major_i: usize, minor_i: usize| {
+            if x_major { minor_i * n + major_i } else { major_i * n + minor_i }
+        };
         // Lines are processed from the sun side; `prev` is the shadow volume of the line before.
-        let order: Vec<usize> = if step_dir > 0 { (0..n).rev().collect() } else { (0..n).collect() };
+        let order: Vec<usize> =
+            if step_dir > 0 { (0..n).rev().collect() } else { (0..n).collect() };
         let mut prev: Vec<f32> = vec![f32::NEG_INFINITY; n];
         let mut cur: Vec<f32> = vec![0.0; n];
         for (line_no, &m) in order.iter().enumerate() {
@@ -577,7 +620,10 @@ fn sun_vector(recipe: &Recipe) -> [f64; 3] {
 fn mean_rms(v: &[f32], n: usize) -> (f64, f64) {
     let rows: Vec<(f64, f64)> = v
         .par_chunks(n)
-        .map(|row| row.iter().fold((0.0, 0.0), |(s, q), &x| (s + f64::from(x), q + f64::from(x) * f64::from(x))))
+        .map(|row| {
+            row.iter()
+                .fold((0.0, 0.0), |(s, q), &x| (s + f64::from(x), q + f64::from(x) * f64::from(x)))
+        })
         .collect();
     let (s, q) = rows.iter().fold((0.0, 0.0), |(s, q), &(a, b)| (s + a, q + b));
     let count = v.len().max(1) as f64;
@@ -627,30 +673,41 @@ fn crater_profile(q: f64, depth: f64, rim: f64) -> f64 {
 
 /// Adds every crater to the rows it touches, in crater order (so each cell's sum is the same
 /// however rows are scheduled); fresh craters also brighten their walls and ejecta.
-fn stamp_craters(craters: &[Crater], heights: &mut [f32], albedo: &mut [f32], n: usize, origin: f64, cell: f64) {
-    heights.par_chunks_mut(n).zip(albedo.par_chunks_mut(n)).enumerate().for_each(|(j, (hrow, arow))| {
-        let y = origin + j as f64 * cell;
-        for c in craters {
-            let reach = c.radius_m * EJECTA_EXTENT_RADII;
-            if (y - c.y_m).abs() >= reach {
-                continue;
-            }
-            let lo = (((c.x_m - reach - origin) / cell).floor().max(0.0)) as usize;
-            let hi = ((((c.x_m + reach - origin) / cell).ceil()).max(0.0) as usize).min(n - 1);
-            let fresh = if c.radius_m > 0.0 { c.rim_m / c.radius_m } else { 0.0 };
-            for i in lo..=hi {
-                let x = origin + i as f64 * cell;
-                let q = (x - c.x_m).hypot(y - c.y_m) / c.radius_m;
-                if q >= EJECTA_EXTENT_RADII {
+fn stamp_craters(
+    craters: &[Crater],
+    heights: &mut [f32],
+    albedo: &mut [f32],
+    n: usize,
+    origin: f64,
+    cell: f64,
+) {
+    heights.par_chunks_mut(n).zip(albedo.par_chunks_mut(n)).enumerate().for_each(
+        |(j, (hrow, arow))| {
+            let y = origin + j as f64 * cell;
+            for c in craters {
+                let reach = c.radius_m * EJECTA_EXTENT_RADII;
+                if (y - c.y_m).abs() >= reach {
                     continue;
                 }
-                hrow[i] += crater_profile(q, c.depth_m, c.rim_m) as f32;
-                // Brightening fades with distance and scales with freshness (rim / radius).
-                let glow = FRESH_ALBEDO_BOOST * (fresh / 0.08).min(1.0) * (1.0 - q / EJECTA_EXTENT_RADII).powi(2);
-                arow[i] *= 1.0 + glow as f32;
+                let lo = (((c.x_m - reach - origin) / cell).floor().max(0.0)) as usize;
+                let hi = ((((c.x_m + reach - origin) / cell).ceil()).max(0.0) as usize).min(n - 1);
+                let fresh = if c.radius_m > 0.0 { c.rim_m / c.radius_m } else { 0.0 };
+                for i in lo..=hi {
+                    let x = origin + i as f64 * cell;
+                    let q = (x - c.x_m).hypot(y - c.y_m) / c.radius_m;
+                    if q >= EJECTA_EXTENT_RADII {
+                        continue;
+                    }
+                    hrow[i] += crater_profile(q, c.depth_m, c.rim_m) as f32;
+                    // Brightening fades with distance and scales with freshness (rim / radius).
+                    let glow = FRESH_ALBEDO_BOOST
+                        * (fresh / 0.08).min(1.0)
+                        * (1.0 - q / EJECTA_EXTENT_RADII).powi(2);
+                    arow[i] *= 1.0 + glow as f32;
+                }
             }
-        }
-    });
+        },
+    );
 }
 
 /// Radius of the part of the rock above the ground: the ellipsoid's section at ground level.
@@ -667,7 +724,11 @@ fn exposed_radius(s: &BoulderShape) -> f64 {
 fn segment_distance_sq(x: f64, y: f64, a: &Pose2, b: &Pose2) -> f64 {
     let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
     let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 { (((x - a.x_m) * dx + (y - a.y_m) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        (((x - a.x_m) * dx + (y - a.y_m) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let (px, py) = (a.x_m + t * dx, a.y_m + t * dy);
     (x - px).powi(2) + (y - py).powi(2)
 }

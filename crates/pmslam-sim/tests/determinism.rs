@@ -1,4 +1,6 @@
 //! The same recipe renders the same bytes: on a rerun, and with 1 or 2 rayon threads.
+// Test helpers outside #[test] functions: a panic is the failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use pmslam_sim::dataset::fnv1a64;
 use pmslam_sim::{Recipe, Scene};

@@ -1,4 +1,6 @@
 //! Every bad recipe gets an error naming the key.
+// Test helpers outside #[test] functions: a panic is the failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use pmslam_sim::Recipe;
 use pmslam_sim::recipe::EXAMPLE_TINY;
@@ -9,7 +11,9 @@ fn check(edit: impl FnOnce(&mut toml::Table), key: &str, needle: &str) {
     let mut table: toml::Table = EXAMPLE_TINY.parse().unwrap();
     edit(&mut table);
     let text = toml::to_string(&table).unwrap();
-    let err = Recipe::from_toml_str(&text, "test.toml").expect_err("the recipe should be rejected").to_string();
+    let err = Recipe::from_toml_str(&text, "test.toml")
+        .expect_err("the recipe should be rejected")
+        .to_string();
     assert!(err.starts_with(&format!("{key}: ")), "expected an error naming {key}, got: {err}");
     assert!(err.contains(needle), "expected {needle:?} in: {err}");
 }
@@ -38,12 +42,24 @@ fn unknown_key_in_a_section() {
 
 #[test]
 fn unknown_top_level_key() {
-    check(|t| { t.insert("lighting".into(), toml::Value::Table(toml::Table::new())); }, "lighting", "unknown key");
+    check(
+        |t| {
+            t.insert("lighting".into(), toml::Value::Table(toml::Table::new()));
+        },
+        "lighting",
+        "unknown key",
+    );
 }
 
 #[test]
 fn missing_key() {
-    check(|t| { section(t, "sun").remove("elevation_deg"); }, "sun.elevation_deg", "missing field");
+    check(
+        |t| {
+            section(t, "sun").remove("elevation_deg");
+        },
+        "sun.elevation_deg",
+        "missing field",
+    );
 }
 
 #[test]
@@ -53,7 +69,11 @@ fn wrong_type() {
 
 #[test]
 fn negative_boulder_radius() {
-    check(|t| set(t, "boulders", "min_radius_m", -0.1), "boulders.min_radius_m", "must be > 0, found -0.1");
+    check(
+        |t| set(t, "boulders", "min_radius_m", -0.1),
+        "boulders.min_radius_m",
+        "must be > 0, found -0.1",
+    );
 }
 
 #[test]
@@ -63,7 +83,11 @@ fn negative_crater_radius() {
 
 #[test]
 fn radius_range_inverted() {
-    check(|t| set(t, "boulders", "max_radius_m", 0.01), "boulders.max_radius_m", "must be >= boulders.min_radius_m");
+    check(
+        |t| set(t, "boulders", "max_radius_m", 0.01),
+        "boulders.max_radius_m",
+        "must be >= boulders.min_radius_m",
+    );
 }
 
 #[test]
@@ -125,7 +149,13 @@ fn grid_too_fine() {
 
 #[test]
 fn negative_seed() {
-    check(|t| { t.insert("seed".into(), toml::Value::Integer(-1)); }, "seed", "non-negative");
+    check(
+        |t| {
+            t.insert("seed".into(), toml::Value::Integer(-1));
+        },
+        "seed",
+        "non-negative",
+    );
 }
 
 #[test]

@@ -176,21 +176,36 @@ impl Dataset {
         })?;
         let bad = |message: String| DatasetError::Manifest { path: manifest_path.clone(), message };
         if manifest.format != FORMAT_NAME {
-            return Err(bad(format!("format: expected \"{FORMAT_NAME}\", found \"{}\"", manifest.format)));
+            return Err(bad(format!(
+                "format: expected \"{FORMAT_NAME}\", found \"{}\"",
+                manifest.format
+            )));
         }
         if manifest.version != FORMAT_VERSION {
-            return Err(bad(format!("version: expected {FORMAT_VERSION}, found {}", manifest.version)));
+            return Err(bad(format!(
+                "version: expected {FORMAT_VERSION}, found {}",
+                manifest.version
+            )));
         }
-        if manifest.camera.width_px != manifest.width_px || manifest.camera.height_px != manifest.height_px {
+        if manifest.camera.width_px != manifest.width_px
+            || manifest.camera.height_px != manifest.height_px
+        {
             return Err(bad(format!(
                 "camera.width_px x camera.height_px ({}x{}) differ from width_px x height_px ({}x{})",
-                manifest.camera.width_px, manifest.camera.height_px, manifest.width_px, manifest.height_px
+                manifest.camera.width_px,
+                manifest.camera.height_px,
+                manifest.width_px,
+                manifest.height_px
             )));
         }
         let odometry = read_tum(&root.join(&manifest.odometry), manifest.frame_count)?;
-        let ground_truth =
-            manifest.ground_truth.as_ref().map(|f| read_tum(&root.join(f), manifest.frame_count)).transpose()?;
-        let boulders = manifest.boulders.as_ref().map(|f| read_boulders(&root.join(f))).transpose()?;
+        let ground_truth = manifest
+            .ground_truth
+            .as_ref()
+            .map(|f| read_tum(&root.join(f), manifest.frame_count))
+            .transpose()?;
+        let boulders =
+            manifest.boulders.as_ref().map(|f| read_boulders(&root.join(f))).transpose()?;
         let dataset = Self { root, manifest, odometry, ground_truth, boulders };
         for index in 0..dataset.len() {
             dataset.check_header(index)?;
@@ -245,17 +260,26 @@ impl Dataset {
 
     /// Decodes frame `index`.
     pub fn frame(&self, index: usize) -> Result<Frame, DatasetError> {
-        let odometry =
-            *self.odometry.get(index).ok_or(DatasetError::FrameIndex { index, count: self.len() })?;
+        let odometry = *self
+            .odometry
+            .get(index)
+            .ok_or(DatasetError::FrameIndex { index, count: self.len() })?;
         let path = self.frame_path(index);
         let decoder = self.decoder(index, &path)?;
-        let image = DynamicImage::from_decoder(decoder)
-            .map_err(|e| DatasetError::Png { index, path: path.clone(), message: e.to_string() })?;
+        let image = DynamicImage::from_decoder(decoder).map_err(|e| DatasetError::Png {
+            index,
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
         let found = (image.width(), image.height());
         let image = match image {
             DynamicImage::ImageLuma8(gray) => gray,
             other => {
-                return Err(DatasetError::FrameFormat { index, path, found: format!("{:?}", other.color()) });
+                return Err(DatasetError::FrameFormat {
+                    index,
+                    path,
+                    found: format!("{:?}", other.color()),
+                });
             }
         };
         let expected = (self.manifest.width_px, self.manifest.height_px);
@@ -276,7 +300,11 @@ impl Dataset {
         (0..self.len()).map(|i| self.frame(i))
     }
 
-    fn decoder(&self, index: usize, path: &Path) -> Result<PngDecoder<BufReader<fs::File>>, DatasetError> {
+    fn decoder(
+        &self,
+        index: usize,
+        path: &Path,
+    ) -> Result<PngDecoder<BufReader<fs::File>>, DatasetError> {
         let file = match fs::File::open(path) {
             Ok(f) => f,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -284,8 +312,11 @@ impl Dataset {
             }
             Err(source) => return Err(DatasetError::Io { path: path.to_path_buf(), source }),
         };
-        PngDecoder::new(BufReader::new(file))
-            .map_err(|e| DatasetError::Png { index, path: path.to_path_buf(), message: e.to_string() })
+        PngDecoder::new(BufReader::new(file)).map_err(|e| DatasetError::Png {
+            index,
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
     }
 
     fn check_header(&self, index: usize) -> Result<(), DatasetError> {
@@ -310,10 +341,19 @@ fn read_text(path: &Path) -> Result<String, DatasetError> {
 
 /// Data rows of a text file with their 1-based line numbers (blank and `#` lines skipped).
 fn data_rows(text: &str) -> impl Iterator<Item = (usize, &str)> {
-    text.lines().enumerate().map(|(i, l)| (i + 1, l.trim())).filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
 }
 
-fn parse_fields(path: &Path, line: usize, row: &str, sep: Option<char>, count: usize) -> Result<Vec<f64>, DatasetError> {
+fn parse_fields(
+    path: &Path,
+    line: usize,
+    row: &str,
+    sep: Option<char>,
+    count: usize,
+) -> Result<Vec<f64>, DatasetError> {
     let fields: Vec<&str> = match sep {
         Some(c) => row.split(c).map(str::trim).collect(),
         None => row.split_whitespace().collect(),
@@ -343,7 +383,11 @@ fn read_tum(path: &Path, expected: usize) -> Result<Vec<TumPose>, DatasetError> 
     let mut poses: Vec<TumPose> = Vec::with_capacity(expected);
     for (line, row) in data_rows(&text) {
         let v = parse_fields(path, line, row, None, 8)?;
-        let pose = TumPose { timestamp_s: v[0], position_m: [v[1], v[2], v[3]], orientation_xyzw: [v[4], v[5], v[6], v[7]] };
+        let pose = TumPose {
+            timestamp_s: v[0],
+            position_m: [v[1], v[2], v[3]],
+            orientation_xyzw: [v[4], v[5], v[6], v[7]],
+        };
         if let Some(prev) = poses.last() {
             if !(pose.timestamp_s > prev.timestamp_s) {
                 return Err(DatasetError::NonMonotonic {
@@ -357,7 +401,11 @@ fn read_tum(path: &Path, expected: usize) -> Result<Vec<TumPose>, DatasetError> 
         poses.push(pose);
     }
     if poses.len() != expected {
-        return Err(DatasetError::RowCount { path: path.to_path_buf(), expected, found: poses.len() });
+        return Err(DatasetError::RowCount {
+            path: path.to_path_buf(),
+            expected,
+            found: poses.len(),
+        });
     }
     Ok(poses)
 }
@@ -376,7 +424,11 @@ fn read_boulders(path: &Path) -> Result<Vec<Boulder>, DatasetError> {
             });
         }
         None => {
-            return Err(DatasetError::Row { path: path.to_path_buf(), line: 1, message: "empty file".into() });
+            return Err(DatasetError::Row {
+                path: path.to_path_buf(),
+                line: 1,
+                message: "empty file".into(),
+            });
         }
     }
     rows.map(|(line, row)| {
@@ -399,7 +451,8 @@ mod tests {
 
     impl Fixture {
         fn new(name: &str) -> Self {
-            let dir = std::env::temp_dir().join(format!("pmslam-dataset-test-{}-{name}", std::process::id()));
+            let dir = std::env::temp_dir()
+                .join(format!("pmslam-dataset-test-{}-{name}", std::process::id()));
             let _ = fs::remove_dir_all(&dir);
             let recipe = Recipe::from_toml_str(pmslam_sim::recipe::EXAMPLE_TINY, "tiny").unwrap();
             let scene = Scene::build(recipe).unwrap();
@@ -452,7 +505,10 @@ mod tests {
         let f = Fixture::new("missing");
         fs::remove_file(f.frame(1)).unwrap();
         let e = f.open_err();
-        assert!(e.starts_with("frame 1 (") && e.contains("000001.png") && e.ends_with("missing"), "{e}");
+        assert!(
+            e.starts_with("frame 1 (") && e.contains("000001.png") && e.ends_with("missing"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -480,7 +536,10 @@ mod tests {
         let d = Dataset::open(&f.dir).unwrap();
         assert!(d.frame(0).is_ok());
         let e = d.frame(1).unwrap_err().to_string();
-        assert!(e.starts_with("frame 1 (") && e.contains("000001.png") && e.contains("not a valid PNG"), "{e}");
+        assert!(
+            e.starts_with("frame 1 (") && e.contains("000001.png") && e.contains("not a valid PNG"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -497,7 +556,10 @@ mod tests {
         // Line 1 is the comment; rows are lines 2..=4. Make row 3 (line 4) go back in time.
         f.edit(ODOMETRY_FILE, |t| t.replace("\n1.000000 ", "\n0.250000 "));
         let e = f.open_err();
-        assert!(e.contains("odometry.tum:4: timestamp 0.25 does not increase (previous 0.5)"), "{e}");
+        assert!(
+            e.contains("odometry.tum:4: timestamp 0.25 does not increase (previous 0.5)"),
+            "{e}"
+        );
     }
 
     #[test]
