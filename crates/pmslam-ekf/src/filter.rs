@@ -662,19 +662,14 @@ impl Ekf {
             let (m0, m1) = m.split_at_mut(n);
             // M = P₀ Hᵀ from the 5 relevant columns of P₀.
             {
-                let cols: [&[f64]; 5] = columns.map(|k| &p0[k * ld..k * ld + n]);
-                for i in 0..n {
-                    let p = [cols[0][i], cols[1][i], cols[2][i], cols[3][i], cols[4][i]];
-                    m0[i] = h[0][0] * p[0]
-                        + h[0][1] * p[1]
-                        + h[0][2] * p[2]
-                        + h[0][3] * p[3]
-                        + h[0][4] * p[4];
-                    m1[i] = h[1][0] * p[0]
-                        + h[1][1] * p[1]
-                        + h[1][2] * p[2]
-                        + h[1][3] * p[3]
-                        + h[1][4] * p[4];
+                let [c0, c1, c2, c3, c4] = columns.map(|k| &p0[k * ld..k * ld + n]);
+                let [h0, h1] = h;
+                // Zipped slices of equal length: no bounds checks, vectorisable.
+                let rows = c0.iter().zip(c1).zip(c2).zip(c3).zip(c4);
+                for ((o0, o1), p) in m0.iter_mut().zip(m1.iter_mut()).zip(rows) {
+                    let ((((&p0i, &p1i), &p2i), &p3i), &p4i) = p;
+                    *o0 = h0[0] * p0i + h0[1] * p1i + h0[2] * p2i + h0[3] * p3i + h0[4] * p4i;
+                    *o1 = h1[0] * p0i + h1[1] * p1i + h1[2] * p2i + h1[3] * p3i + h1[4] * p4i;
                 }
             }
             // This frame's earlier updates: M += σ Σ_q W_q (H W_q)ᵀ.
@@ -685,9 +680,10 @@ impl Ekf {
                     [wq0, wq1]
                         .map(|wt| (0..5).map(|k| h[r][k] * wt[columns[k]]).sum::<f64>() * sign)
                 });
-                for i in 0..n {
-                    m0[i] += wq0[i] * e[0][0] + wq1[i] * e[0][1];
-                    m1[i] += wq0[i] * e[1][0] + wq1[i] * e[1][1];
+                let [[e00, e01], [e10, e11]] = e;
+                for (((o0, o1), &x0), &x1) in m0.iter_mut().zip(m1.iter_mut()).zip(wq0).zip(wq1) {
+                    *o0 += x0 * e00 + x1 * e01;
+                    *o1 += x0 * e10 + x1 * e11;
                 }
             }
             let mut s = measurement.r;
@@ -716,11 +712,14 @@ impl Ekf {
             let l10 = off / l00;
             let l11 = (det / s[(0, 0)]).sqrt();
             let (w0, w1) = w_cols.as_mut_slice()[2 * used * n..(2 * used + 2) * n].split_at_mut(n);
-            for i in 0..n {
-                mean[i] += m0[i] * g_nu.x + m1[i] * g_nu.y;
-                let first = m0[i] / l00;
-                w0[i] = w_scale * first;
-                w1[i] = w_scale * ((m1[i] - first * l10) / l11);
+            let (inv_l00, inv_l11) = (1.0 / l00, 1.0 / l11);
+            for ((((x, o0), o1), &mi0), &mi1) in
+                mean.iter_mut().zip(w0.iter_mut()).zip(w1.iter_mut()).zip(&*m0).zip(&*m1)
+            {
+                *x += mi0 * g_nu.x + mi1 * g_nu.y;
+                let first = mi0 * inv_l00;
+                *o0 = w_scale * first;
+                *o1 = w_scale * ((mi1 - first * l10) * inv_l11);
             }
             mean[2] = wrap_angle(mean[2]);
             used += 1;
