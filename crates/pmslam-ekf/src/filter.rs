@@ -197,6 +197,17 @@ pub struct Ekf {
     last_seen: Vec<u64>,
     frame: u64,
     rejected_total: u64,
+    /// Reused across updates (sized on demand, never read before written): the W factors of
+    /// a frame, column-major n × 2m; the two columns of M; the transpose of W.
+    scratch: Scratch,
+}
+
+/// Per-update work buffers, kept so that frames do not allocate (and page-fault) afresh.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    w: Vec<f64>,
+    m: Vec<f64>,
+    w_t: Vec<f64>,
 }
 
 impl Ekf {
@@ -280,6 +291,7 @@ impl Ekf {
             last_seen: vec![0; landmark_ids.len()],
             frame: 0,
             rejected_total: 0,
+            scratch: Scratch::default(),
         })
     }
 
@@ -642,8 +654,10 @@ impl Ekf {
         let joseph_coefficient = gain_scale * gain_scale - 2.0 * gain_scale;
         let sign = joseph_coefficient.signum();
         let w_scale = joseph_coefficient.abs().sqrt();
-        let mut w_cols = DMatrix::<f64>::zeros(n, LANDMARK_DIM * known.len());
-        let mut m = vec![0.0; LANDMARK_DIM * n];
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.w.resize(LANDMARK_DIM * known.len() * n, 0.0);
+        scratch.m.resize(LANDMARK_DIM * n, 0.0);
+        let (w_cols, m) = (&mut scratch.w, &mut scratch.m);
         let mut mean = self.mean.clone();
         let mut results = Vec::with_capacity(known.len());
         let mut used = 0usize;
@@ -674,7 +688,7 @@ impl Ekf {
             }
             // This frame's earlier updates: M += σ Σ_q W_q (H W_q)ᵀ.
             for q in 0..used {
-                let (wq0, wq1) = w_cols.as_slice()[2 * q * n..(2 * q + 2) * n].split_at(n);
+                let (wq0, wq1) = w_cols[2 * q * n..(2 * q + 2) * n].split_at(n);
                 // e[r][t] = (H W_q)[r, t]
                 let e = [0, 1].map(|r| {
                     [wq0, wq1]
@@ -711,7 +725,7 @@ impl Ekf {
             let l00 = s[(0, 0)].sqrt();
             let l10 = off / l00;
             let l11 = (det / s[(0, 0)]).sqrt();
-            let (w0, w1) = w_cols.as_mut_slice()[2 * used * n..(2 * used + 2) * n].split_at_mut(n);
+            let (w0, w1) = w_cols[2 * used * n..(2 * used + 2) * n].split_at_mut(n);
             let (inv_l00, inv_l11) = (1.0 / l00, 1.0 / l11);
             for ((((x, o0), o1), &mi0), &mi1) in
                 mean.iter_mut().zip(w0.iter_mut()).zip(w1.iter_mut()).zip(&*m0).zip(&*m1)
@@ -725,8 +739,17 @@ impl Ekf {
             used += 1;
         }
         if used > 0 && sign != 0.0 {
-            lowrank::add_symmetric_rank_k(&mut self.cov, n, &w_cols, LANDMARK_DIM * used, sign);
+            let r = LANDMARK_DIM * used;
+            lowrank::add_symmetric_rank_k(
+                &mut self.cov,
+                n,
+                &scratch.w[..r * n],
+                r,
+                sign,
+                &mut scratch.w_t,
+            );
         }
+        self.scratch = scratch;
         self.mean = mean;
         Ok(results)
     }

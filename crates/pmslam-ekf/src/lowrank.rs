@@ -12,7 +12,7 @@
 //! Cost: the update is bound by memory traffic (P is read and written once) and by r·n² flops;
 //! computing only the upper tiles halves the flops, and the transposed copy comes from L2.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut};
 
 /// Side of the square tiles handed to the matrix multiply: a 256×256 f64 tile (512 KiB) stays
 /// in the 2 MiB L2 between its update and its transposed copy, and is large enough for
@@ -22,27 +22,29 @@ const TILE: usize = 256;
 /// above 5 columns, and its fallback is slower than one fused pass).
 const STREAMING_MAX_RANK: usize = 4;
 
-/// `cov[..n, ..n] += sign · w wᵀ` with the first `r` columns of `w` (n rows). `cov` is the
-/// capacity buffer (its leading dimension may exceed `n`).
+/// `cov[..n, ..n] += sign · w wᵀ` with `w` the n×r column-major factor. `cov` is the
+/// capacity buffer (its leading dimension may exceed `n`); `w_t` is a reusable buffer.
 pub(crate) fn add_symmetric_rank_k(
     cov: &mut DMatrix<f64>,
     n: usize,
-    w: &DMatrix<f64>,
+    w: &[f64],
     r: usize,
     sign: f64,
+    w_t: &mut Vec<f64>,
 ) {
-    debug_assert!(w.nrows() == n && r <= w.ncols());
-    if n == 0 || r == 0 {
+    if n == 0 || r == 0 || w.len() != n * r {
         return;
     }
+    let w = DMatrixView::from_slice(w, n, r);
     if r <= STREAMING_MAX_RANK {
-        streaming(cov, n, w, r, sign);
+        streaming(cov, n, &w, sign);
         return;
     }
-    let w = w.columns(0, r);
-    // r×n copy of w so the right factor is a plain matrix (an n×2-per-measurement temporary,
+    // r×n copy of w so the right factor is a plain matrix (an n×2-per-measurement buffer,
     // never n×n).
-    let w_t = w.transpose();
+    w_t.resize(r * n, 0.0);
+    let mut w_t = DMatrixViewMut::from_slice(w_t, r, n);
+    w.transpose_to(&mut w_t);
     let mut jb = 0;
     while jb < n {
         let wj = TILE.min(n - jb);
@@ -61,9 +63,10 @@ pub(crate) fn add_symmetric_rank_k(
 
 /// One pass over all n² entries for a small rank: column j gets `σ Σ_k w[:, k] w[j, k]`, summed
 /// over k in the same order for every entry.
-fn streaming(cov: &mut DMatrix<f64>, n: usize, w: &DMatrix<f64>, r: usize, sign: f64) {
+fn streaming(cov: &mut DMatrix<f64>, n: usize, w: &DMatrixView<'_, f64>, sign: f64) {
     let ld = cov.nrows();
-    let columns: Vec<&[f64]> = w.as_slice().chunks_exact(n).take(r).collect();
+    let r = w.ncols();
+    let columns: Vec<&[f64]> = (0..r).map(|k| w.column(k).data.into_slice()).collect();
     let data = cov.as_mut_slice();
     for j in 0..n {
         let column = &mut data[j * ld..j * ld + n];
