@@ -35,7 +35,7 @@ const SMALLEST_OCTAVE_CELLS: f64 = 2.0;
 /// Wavelength of the largest albedo octave, metres: regolith patches a few metres across.
 const ALBEDO_LARGEST_M: f64 = 4.0;
 /// Hurst exponent of albedo noise: rougher than the ground, so fine speckle survives.
-const ALBEDO_HURST: f64 = 0.35;
+const ALBEDO_HURST: f64 = 0.25;
 /// Albedo never drops below this fraction of the mean (no black holes in the regolith).
 const ALBEDO_FLOOR: f32 = 0.3;
 /// Crater ejecta fade to zero at this many radii from the centre.
@@ -105,8 +105,9 @@ struct BoulderShape {
 }
 
 impl BoulderShape {
-    /// The rock's top surface height at a world point, if the point is inside its outline.
-    fn top_at(&self, x: f64, y: f64) -> Option<f64> {
+    /// The rock's top surface height at a world point, if the point is inside its outline,
+    /// with how level the ellipsoid is there (1 at the crown, 0 at the outline).
+    fn top_at(&self, x: f64, y: f64) -> Option<(f64, f64)> {
         let (dx, dy) = (x - self.x, y - self.y);
         let lx = self.yaw_cos * dx + self.yaw_sin * dy;
         let ly = -self.yaw_sin * dx + self.yaw_cos * dy;
@@ -119,13 +120,14 @@ impl BoulderShape {
         if q2 >= 1.0 {
             return None;
         }
-        let mut top = self.centre_z + self.c * (1.0 - q2).sqrt();
+        let crown = (1.0 - q2).sqrt();
+        let mut top = self.centre_z + self.c * crown;
         for (n, d) in &self.facets {
             // Plane n·(p - centre) = d, solved for z.
             let z = self.centre_z + (d - n[0] * dx - n[1] * dy) / n[2];
             top = top.min(z);
         }
-        Some(top)
+        Some((top, crown))
     }
 }
 
@@ -507,10 +509,12 @@ impl Terrain {
                 let y = self.origin + j as f64 * self.cell;
                 for i in lo_i..=hi_i {
                     let x = self.origin + i as f64 * self.cell;
-                    if let Some(top) = s.top_at(x, y) {
+                    if let Some((top, crown)) = s.top_at(x, y) {
                         let k = j * self.n + i;
                         let grain = f64::from(texture.noise.at(x, y)) * texture.inv_rms;
-                        let top = (top + texture.relief * s.c * grain) as f32;
+                        // Relief fades towards the outline, where the height field's steep
+                        // sides would smear it into vertical streaks.
+                        let top = (top + texture.relief * s.c * crown * grain) as f32;
                         if top > self.heights[k] {
                             self.heights[k] = top;
                             self.albedo[k] =
@@ -520,7 +524,7 @@ impl Terrain {
                 }
             }
         }
-        s.top_at(s.x, s.y).unwrap_or(s.ground_z).max(s.ground_z)
+        s.top_at(s.x, s.y).map_or(s.ground_z, |(top, _)| top).max(s.ground_z)
     }
 
     /// Cast shadows: a sweep along the sun's azimuth. `S(p) = max(h(p), S(p + δ) - δ tan e)` is
