@@ -415,7 +415,9 @@ impl Ekf {
             *self.slot_of.get(&checked.id).ok_or(EkfError::UnknownLandmark { id: checked.id })?;
         let results = self.update_sequential(&[(slot, checked)], 1.0)?;
         self.last_seen[slot] = self.frame;
+        // One result per known measurement: exactly one here.
         let (nis, accepted) = results[0];
+        self.rejected_total += u64::from(!accepted);
         Ok(MeasurementOutcome { id: checked.id, status: status_of(accepted), nis: Some(nis) })
     }
 
@@ -442,18 +444,11 @@ impl Ekf {
         }
         let checked = check_frame(measurements)?;
         let frame = self.frame + 1;
-        let mut outcomes = Vec::with_capacity(checked.len());
-        let mut known = Vec::with_capacity(checked.len());
-        for m in &checked {
-            match self.slot_of.get(&m.id) {
-                Some(&slot) => known.push((slot, *m)),
-                None => outcomes.push(MeasurementOutcome {
-                    id: m.id,
-                    status: MeasurementStatus::Unknown,
-                    nis: None,
-                }),
-            }
-        }
+        let known: Vec<(usize, CheckedMeasurement)> = checked
+            .iter()
+            .filter_map(|m| self.slot_of.get(&m.id).map(|&slot| (slot, *m)))
+            .collect();
+        // One (nis, accepted) per known measurement, in the order of `known`.
         let results = self.update_sequential(&known, gain_scale)?;
         // Commit: nothing below can fail.
         self.frame = frame;
@@ -462,35 +457,35 @@ impl Ekf {
             outcomes: Vec::with_capacity(checked.len()),
             accepted: 0,
             rejected: 0,
-            unknown: outcomes.len(),
+            unknown: checked.len() - known.len(),
             augmented: 0,
             pruned: Vec::new(),
             nis_sum: 0.0,
             nis_count: 0,
             position_std: self.position_std(),
         };
-        let mut unknown_iter = outcomes.into_iter();
-        let mut known_iter = known.iter().zip(&results);
+        let mut known_results = known.iter().zip(&results);
         for m in &checked {
-            if self.slot_of.contains_key(&m.id) {
-                if let Some(((slot, _), &(nis, accepted))) = known_iter.next() {
-                    self.last_seen[*slot] = frame;
-                    report.nis_sum += nis;
-                    report.nis_count += 1;
-                    if accepted {
-                        report.accepted += 1;
-                    } else {
-                        report.rejected += 1;
+            let outcome = match self.slot_of.get(&m.id) {
+                Some(_) => match known_results.next() {
+                    Some((&(slot, _), &(nis, accepted))) => {
+                        self.last_seen[slot] = frame;
+                        report.nis_sum += nis;
+                        report.nis_count += 1;
+                        if accepted {
+                            report.accepted += 1;
+                        } else {
+                            report.rejected += 1;
+                        }
+                        MeasurementOutcome { id: m.id, status: status_of(accepted), nis: Some(nis) }
                     }
-                    report.outcomes.push(MeasurementOutcome {
-                        id: m.id,
-                        status: status_of(accepted),
-                        nis: Some(nis),
-                    });
+                    None => continue,
+                },
+                None => {
+                    MeasurementOutcome { id: m.id, status: MeasurementStatus::Unknown, nis: None }
                 }
-            } else if let Some(outcome) = unknown_iter.next() {
-                report.outcomes.push(outcome);
-            }
+            };
+            report.outcomes.push(outcome);
         }
         self.rejected_total += report.rejected as u64;
         Ok(report)
