@@ -186,7 +186,7 @@ fn check_odometry(odometry: Odometry) -> Result<(), EkfError> {
 /// algebra plus one read and write of the covariance with a rank-2m update (≈ 2·m·n² flops,
 /// see the crate docs); [`Ekf::update`] one such pass with rank 2; [`Ekf::prune`] O(n²) when
 /// it removes something.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct Ekf {
     config: EkfConfig,
     mean: Vec<f64>,
@@ -200,6 +200,21 @@ pub struct Ekf {
     /// Reused across updates (sized on demand, never read before written): the W factors of
     /// a frame, column-major n × 2m; the two columns of M; the transpose of W.
     scratch: Scratch,
+}
+
+impl std::fmt::Debug for Ekf {
+    /// A summary: the full covariance of a large map would be megabytes of text.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ekf")
+            .field("world_from_rover", &self.world_from_rover())
+            .field("landmarks", &self.ids.len())
+            .field("state_dim", &self.mean.len())
+            .field("frame", &self.frame)
+            .field("rejected_total", &self.rejected_total)
+            .field("position_std", &self.position_std())
+            .field("config", &self.config)
+            .finish_non_exhaustive()
+    }
 }
 
 /// Per-update work buffers, kept so that frames do not allocate (and page-fault) afresh.
