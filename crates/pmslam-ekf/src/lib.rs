@@ -60,6 +60,9 @@
 //! whatever gain is applied. That is why it stays right with a sub-optimal gain (the
 //! `covariance_health` tests run 10 000 steps at half the optimal gain and check symmetry, PSD
 //! and the NEES). No n×n temporary is formed: each measurement adds the rank-2 term `σ W Wᵀ`.
+//! A caveat on rounding: evaluated as one product, the expression does not keep the classical
+//! Joseph evaluation's property of adding two PSD matrices term by term; what it guarantees is
+//! exact symmetry (by construction, below), and positive semi-definiteness is verified by test.
 //!
 //! Within a frame, the rank-2 terms are not applied one at a time: after j updates
 //! `P_j = P₀ + σ Σ W_q W_qᵀ`, so the next `M = P_j Hᵀ = P₀ Hᵀ + σ Σ W_q (H W_q)ᵀ` costs O(n·j),
