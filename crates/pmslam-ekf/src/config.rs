@@ -194,6 +194,7 @@ mod tests {
         let still = n.covariance(Odometry::new(0.0, 0.0, 0.0));
         let moving = n.covariance(Odometry::new(1.0, 0.0, 0.1));
         assert_eq!(still[(0, 0)], n.trans_floor_m2);
+        // Same few operations on numbers below 0.01 in a different order: a few ulps (~1e-18).
         assert!((moving[(0, 0)] - (0.0025 + 1e-4 * 0.01 + 1e-8)).abs() < 1e-15);
         assert!(
             (moving[(2, 2)] - (0.0025 * 0.01 + 1f64.to_radians().powi(2) + 1e-8)).abs() < 1e-15

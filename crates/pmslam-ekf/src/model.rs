@@ -266,6 +266,7 @@ mod tests {
         for (input, expected) in
             [(PI, PI), (-PI, PI), (3.0 * PI, PI), (0.5, 0.5), (-0.5, -0.5), (TAU + 0.25, 0.25)]
         {
+            // One rem_euclid and one subtraction of 2π on numbers below 10: a few ulps.
             assert!((wrap_angle(input) - expected).abs() < 1e-12, "{input}");
         }
         assert!(wrap_angle(f64::NAN).is_nan());
