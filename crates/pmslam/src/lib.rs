@@ -11,3 +11,4 @@ pub use pmslam_reconf as reconf;
 pub use pmslam_sim as sim;
 
 pub mod dataset;
+pub mod trajectory;
