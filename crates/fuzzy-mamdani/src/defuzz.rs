@@ -316,16 +316,14 @@ impl Set<'_> {
                     return None;
                 }
                 let floor = ymax * (1.0 - 1e-12);
-                let (mut first, mut last) = (f64::INFINITY, f64::NEG_INFINITY);
-                self.pieces(cand, lines, |x0, y0, x1, y1| {
-                    for (x, y) in [(x0, y0), (x1, y1)] {
-                        if y >= floor {
-                            first = first.min(x);
-                            last = last.max(x);
-                        }
-                    }
+                let mut m = MaxSet::new();
+                self.pieces(cand, lines, |x0, y0, x1, y1| match (y0 >= floor, y1 >= floor) {
+                    (true, true) => m.segment(x0, x1),
+                    (true, false) => m.point(x0),
+                    (false, true) => m.point(x1),
+                    (false, false) => {}
                 });
-                Some(pick_maximum(d, first, last))
+                Some(m.pick(d))
             }
             Defuzzifier::WeightedAverage => None,
         }
@@ -450,17 +448,21 @@ impl Set<'_> {
                     xbest = xr;
                 }
                 let floor = ymax * (1.0 - 1e-12);
-                let (mut first, mut last) = (xbest, xbest);
+                let mut m = MaxSet::new();
+                m.point(xbest);
                 for iv in cand.windows(2) {
-                    for i in 0..=SAMPLES {
-                        let x = iv[0] + (iv[1] - iv[0]) * i as f64 / SAMPLES as f64;
-                        if self.mu(x) >= floor {
-                            first = first.min(x);
-                            last = last.max(x);
+                    let h = (iv[1] - iv[0]) / SAMPLES as f64;
+                    for i in 0..SAMPLES {
+                        let (x0, x1) = (iv[0] + h * i as f64, iv[0] + h * (i + 1) as f64);
+                        match (self.mu(x0) >= floor, self.mu(x1) >= floor) {
+                            (true, true) => m.segment(x0, x1),
+                            (true, false) => m.point(x0),
+                            (false, true) => m.point(x1),
+                            (false, false) => {}
                         }
                     }
                 }
-                Some(pick_maximum(d, first, last))
+                Some(m.pick(d))
             }
             Defuzzifier::WeightedAverage => None,
         }
@@ -483,41 +485,55 @@ impl Set<'_> {
                 (area > 0.0).then(|| moment / area)
             }
             Defuzzifier::Bisector => {
-                // fuzzylite's Bisector: grow the smaller side by one sample at a time, then
-                // interpolate between the two fronts by the areas.
-                let (mut left, mut right) = (0usize, 0usize);
-                let (mut la, mut ra) = (0.0, 0.0);
-                let (mut xl, mut xr) = (lo, hi);
-                for _ in 0..n {
-                    if la <= ra {
-                        xl = lo + (left as f64 + 0.5) * dx;
-                        la += self.mu(xl);
-                        left += 1;
-                    } else {
-                        xr = hi - (right as f64 + 0.5) * dx;
-                        ra += self.mu(xr);
-                        right += 1;
+                // pyfuzzylite 8's Bisector: the sample(s) where the normalised cumulative
+                // area is closest to one half, averaged.
+                let mut total = 0.0;
+                for i in 0..n {
+                    total += self.mu(lo + (i as f64 + 0.5) * dx);
+                }
+                if total <= 0.0 {
+                    return None;
+                }
+                let (mut cum, mut best, mut sum_x, mut count) = (0.0, f64::INFINITY, 0.0, 0usize);
+                for i in 0..n {
+                    let x = lo + (i as f64 + 0.5) * dx;
+                    cum += self.mu(x);
+                    let d = (cum / total - 0.5).abs();
+                    if d < best {
+                        (best, sum_x, count) = (d, x, 1);
+                    } else if d == best {
+                        sum_x += x;
+                        count += 1;
                     }
                 }
-                let total = la + ra;
-                (total > 0.0).then(|| (la * xr + ra * xl) / total)
+                Some(sum_x / count as f64)
             }
             Defuzzifier::SmallestOfMaximum
             | Defuzzifier::MeanOfMaximum
             | Defuzzifier::LargestOfMaximum => {
-                let (mut ymax, mut first, mut last) = (0.0f64, lo, lo);
+                // pyfuzzylite 8: the samples with y > 0 and y equal to the largest sample.
+                let mut ymax = 0.0f64;
+                for i in 0..n {
+                    ymax = ymax.max(self.mu(lo + (i as f64 + 0.5) * dx));
+                }
+                if ymax <= 0.0 {
+                    return None;
+                }
+                let (mut first, mut last, mut sum_x, mut count) = (hi, lo, 0.0, 0usize);
                 for i in 0..n {
                     let x = lo + (i as f64 + 0.5) * dx;
-                    let y = self.mu(x);
-                    if y > ymax {
-                        ymax = y;
-                        first = x;
-                        last = x;
-                    } else if y == ymax && y > 0.0 {
-                        last = x;
+                    if self.mu(x) == ymax {
+                        first = first.min(x);
+                        last = last.max(x);
+                        sum_x += x;
+                        count += 1;
                     }
                 }
-                (ymax > 0.0).then(|| pick_maximum(d, first, last))
+                Some(match d {
+                    Defuzzifier::SmallestOfMaximum => first,
+                    Defuzzifier::LargestOfMaximum => last,
+                    _ => sum_x / count as f64,
+                })
             }
             Defuzzifier::WeightedAverage => None,
         }
@@ -580,11 +596,59 @@ fn bisect_root(d: impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut da: f64) -> f
     0.5 * (a + b)
 }
 
-fn pick_maximum(d: Defuzzifier, first: f64, last: f64) -> f64 {
-    match d {
-        Defuzzifier::SmallestOfMaximum => first,
-        Defuzzifier::LargestOfMaximum => last,
-        _ => 0.5 * (first + last),
+/// The set where the aggregated membership reaches its maximum, collected left to right as
+/// segments (plateaus) and isolated points (peaks).
+struct MaxSet {
+    first: f64,
+    last: f64,
+    length: f64,
+    moment: f64,
+    points: usize,
+    point_sum: f64,
+    last_point: f64,
+}
+
+impl MaxSet {
+    fn new() -> Self {
+        MaxSet {
+            first: f64::INFINITY,
+            last: f64::NEG_INFINITY,
+            length: 0.0,
+            moment: 0.0,
+            points: 0,
+            point_sum: 0.0,
+            last_point: f64::NAN,
+        }
+    }
+
+    fn segment(&mut self, x0: f64, x1: f64) {
+        self.first = self.first.min(x0);
+        self.last = self.last.max(x1);
+        self.length += x1 - x0;
+        self.moment += (x1 - x0) * 0.5 * (x0 + x1);
+    }
+
+    fn point(&mut self, x: f64) {
+        self.first = self.first.min(x);
+        self.last = self.last.max(x);
+        // consecutive pieces share their ends: count a peak once
+        if x != self.last_point {
+            self.points += 1;
+            self.point_sum += x;
+            self.last_point = x;
+        }
+    }
+
+    /// Smallest, largest, or mean of maximum: the mean over the set's length where it has
+    /// plateaus (MATLAB's and pyfuzzylite's definition in the limit of fine sampling), else the
+    /// mean of its peaks.
+    fn pick(&self, d: Defuzzifier) -> f64 {
+        match d {
+            Defuzzifier::SmallestOfMaximum => self.first,
+            Defuzzifier::LargestOfMaximum => self.last,
+            _ if self.length > 0.0 => self.moment / self.length,
+            _ => self.point_sum / self.points.max(1) as f64,
+        }
     }
 }
 

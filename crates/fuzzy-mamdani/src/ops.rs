@@ -91,7 +91,9 @@ named_enum! {
         Bisector => "bisector",
         /// The smallest point where the set reaches its maximum.
         SmallestOfMaximum => "smallest_of_maximum" | "som",
-        /// The middle of the smallest and largest points of maximum (fuzzylite's definition).
+        /// The mean of the points where the set reaches its maximum: over their length where
+        /// the maximum is a plateau (or several), as MATLAB and pyfuzzylite 8 (in the limit
+        /// of fine sampling), else the mean of the peaks.
         MeanOfMaximum => "mean_of_maximum" | "mom",
         /// The largest point where the set reaches its maximum.
         LargestOfMaximum => "largest_of_maximum" | "lom",
@@ -151,7 +153,9 @@ pub enum Integration {
         tolerance: f64,
     },
     /// fuzzylite's midpoint rule with `resolution` samples `x_i = lo + (i + ½)(hi − lo)/N`,
-    /// for sample-for-sample comparison with fuzzylite, pyfuzzylite and their users.
+    /// for sample-for-sample comparison with fuzzylite, pyfuzzylite and their users. Every
+    /// defuzzifier follows pyfuzzylite 8.0 on those samples (bisector: the sample where the
+    /// normalised cumulative area is closest to ½; maxima: the samples equal to the largest).
     Midpoint {
         /// Number of samples.
         resolution: usize,

@@ -88,7 +88,8 @@ fn maxima_of_a_clipped_trapezoid() {
     };
     check(Defuzzifier::SmallestOfMaximum, 0.025);
     check(Defuzzifier::LargestOfMaximum, 0.8);
-    check(Defuzzifier::MeanOfMaximum, 0.4125);
+    // Mean over the set's length: (0.05 · 0.05 + 0.5 · 0.55) / 0.55.
+    check(Defuzzifier::MeanOfMaximum, (0.05 * 0.05 + 0.5 * 0.55) / 0.55);
     // x = 0.25: t at 0.75 (plateau [0.35, 0.7]) beats z at 0.25.
     let got = eval1(&two_rule(out(Defuzzifier::SmallestOfMaximum), "t", "z"), 0.25);
     assert!((got - 0.35).abs() < 1e-12, "{got}");

@@ -101,3 +101,27 @@ fn exact_centroid_matches_the_closed_form_everywhere() {
     // The bound: 1e-12 against a closed form (the values are O(1)).
     assert!(worst <= 1e-12, "max error vs closed form: {worst:e}");
 }
+
+#[test]
+fn midpoint_mode_reproduces_pyfuzzylite_bisector_and_maxima() {
+    let text = include_str!("data/paper_grid_fuzzylite_defuzzifiers.csv");
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|f| f.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 31 * 26);
+    for (col, name) in header.iter().enumerate().skip(2) {
+        let mut def = EngineDef::paper();
+        def.outputs[0].defuzzifier = fuzzy_mamdani::Defuzzifier::from_name(name).unwrap();
+        def.outputs[0].integration = Integration::Midpoint { resolution: 1000 };
+        let engine = Engine::new(def).unwrap();
+        let mut state = engine.state();
+        let mut worst = 0.0f64;
+        for r in &rows {
+            let y = engine.evaluate(&mut state, &[r[0], r[1]]).unwrap()[0];
+            worst = worst.max((y - r[col]).abs());
+        }
+        // Same samples, same formulas: only summation-order rounding differs.
+        assert!(worst <= 1e-12, "{name}: midpoint(1000) vs pyfuzzylite {worst:e}");
+    }
+}
