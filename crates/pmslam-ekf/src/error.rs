@@ -5,9 +5,8 @@ use thiserror::Error;
 /// Everything that can go wrong in `pmslam-ekf`.
 ///
 /// Every method that returns this error leaves the filter exactly as it was before the call
-/// (its state is validated before anything is changed); see the method docs for the one
-/// documented exception ([`EkfError::NumericalFailure`] raised by [`crate::Ekf::step`] after its
-/// predict).
+/// (inputs are validated before anything is changed, and [`crate::Ekf::step`] undoes its
+/// predict if the update fails numerically).
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum EkfError {
@@ -28,6 +27,19 @@ pub enum EkfError {
         field: &'static str,
         /// The offending value.
         value: f64,
+    },
+    /// A measurement is finite but physically absurd (beyond the limits that keep the filter's
+    /// arithmetic far from overflow).
+    #[error("measurement of landmark {id}: {field} = {value} is beyond the limit {limit}")]
+    MeasurementOutOfRange {
+        /// The landmark's track id.
+        id: u64,
+        /// The field's name.
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The limit it exceeds in magnitude.
+        limit: f64,
     },
     /// A measurement covariance is not symmetric positive definite.
     #[error(
@@ -81,6 +93,13 @@ pub enum EkfError {
         function: &'static str,
         /// What is wrong, with the numbers.
         reason: String,
+    },
+    /// Augmenting a landmark would put non-finite numbers in the state (a finite but absurd
+    /// measurement, e.g. 1e200 m away, overflows its covariance).
+    #[error("augmenting landmark {id} gives a non-finite position or covariance")]
+    NonFiniteAugment {
+        /// The landmark's track id.
+        id: u64,
     },
     /// An innovation covariance came out not positive definite: the filter's covariance has
     /// lost positive semi-definiteness (it cannot with valid inputs in exact arithmetic).

@@ -18,6 +18,11 @@ pub const MEASUREMENT_DOF: usize = 2;
 const INPUT_SYMMETRY_TOLERANCE: f64 = 1e-9;
 /// Relative negative eigenvalue tolerated in an input state covariance (PSD up to rounding).
 const INPUT_PSD_TOLERANCE: f64 = 1e-12;
+/// Largest accepted |coordinate| of a measured point (m): 1000 km, far beyond any camera, far
+/// below where squares overflow.
+pub const MAX_POINT_M: f64 = 1e6;
+/// Largest accepted |entry| of a measurement covariance (m²): a 1000 km standard deviation.
+pub const MAX_COVARIANCE_M2: f64 = 1e12;
 /// Smallest capacity (in state entries) of the covariance buffer.
 const MIN_CAPACITY: usize = 32;
 /// Leading dimensions that are multiples of this are padded: a power-of-two column stride maps
@@ -130,11 +135,22 @@ fn check_measurement(m: &Measurement) -> Result<CheckedMeasurement, EkfError> {
         if !value.is_finite() {
             return Err(EkfError::NonFiniteMeasurement { id, field, value });
         }
+        if value.abs() > MAX_POINT_M {
+            return Err(EkfError::MeasurementOutOfRange { id, field, value, limit: MAX_POINT_M });
+        }
     }
     for (names, row) in COV_FIELDS.iter().zip(&m.covariance) {
         for (field, &value) in names.iter().zip(row) {
             if !value.is_finite() {
                 return Err(EkfError::NonFiniteMeasurement { id, field, value });
+            }
+            if value.abs() > MAX_COVARIANCE_M2 {
+                return Err(EkfError::MeasurementOutOfRange {
+                    id,
+                    field,
+                    value,
+                    limit: MAX_COVARIANCE_M2,
+                });
             }
         }
     }
@@ -514,14 +530,32 @@ impl Ekf {
         if self.slot_of.contains_key(&checked.id) {
             return Err(EkfError::DuplicateLandmark { id: checked.id });
         }
-        self.augment_checked(&checked);
-        Ok(())
+        self.augment_checked(&checked)
     }
 
-    fn augment_checked(&mut self, m: &CheckedMeasurement) {
+    /// The new landmark's mean and covariance block, or an error if they are not finite.
+    fn augment_prepare(
+        &self,
+        m: &CheckedMeasurement,
+    ) -> Result<(Vector2<f64>, Matrix2<f64>), EkfError> {
         let pose = self.world_from_rover();
         let (g_pose, g_point) = model::landmark_in_world_jacobians(pose, m.z);
         let p_world = model::landmark_in_world(pose, m.z);
+        let p_ll = g_pose * self.pose_covariance() * g_pose.transpose()
+            + g_point * m.r * g_point.transpose();
+        // The cross terms G_x P_xj are bounded by sqrt(P_ll,ii · P_jj) (Cauchy-Schwarz), so a
+        // finite P_ll keeps them finite too.
+        if p_world.iter().chain(p_ll.iter()).all(|v| v.is_finite()) {
+            Ok((p_world, p_ll))
+        } else {
+            Err(EkfError::NonFiniteAugment { id: m.id })
+        }
+    }
+
+    fn augment_checked(&mut self, m: &CheckedMeasurement) -> Result<(), EkfError> {
+        let (p_world, p_ll) = self.augment_prepare(m)?;
+        let pose = self.world_from_rover();
+        let (g_pose, _) = model::landmark_in_world_jacobians(pose, m.z);
         let n = self.mean.len();
         self.reserve(n + LANDMARK_DIM);
         let a = n;
@@ -534,8 +568,6 @@ impl Ekf {
                 self.cov[(j, a + r)] = row[r];
             }
         }
-        let p_pose = self.pose_covariance();
-        let p_ll = g_pose * p_pose * g_pose.transpose() + g_point * m.r * g_point.transpose();
         let off = 0.5 * (p_ll[(0, 1)] + p_ll[(1, 0)]);
         self.cov[(a, a)] = p_ll[(0, 0)];
         self.cov[(a + 1, a + 1)] = p_ll[(1, 1)];
@@ -546,6 +578,7 @@ impl Ekf {
         self.slot_of.insert(m.id, self.ids.len());
         self.ids.push(m.id);
         self.last_seen.push(self.frame);
+        Ok(())
     }
 
     /// Grows the covariance buffer so that it holds `dim` entries (copying the active block).
@@ -625,9 +658,10 @@ impl Ekf {
     /// landmarks, augment the unknown ones (in input order), then prune.
     ///
     /// Every input is validated before anything changes: bad odometry or a bad measurement
-    /// leaves the filter unchanged. The only error after the predict is
-    /// [`EkfError::NumericalFailure`], which cannot happen with a PSD covariance and SPD
-    /// measurement noise; the predicted state is then kept.
+    /// leaves the filter unchanged. The errors possible after the predict,
+    /// [`EkfError::NumericalFailure`] and [`EkfError::NonFiniteAugment`] (neither can happen
+    /// with a sane state and measurements within [`MAX_POINT_M`] / [`MAX_COVARIANCE_M2`]), undo
+    /// the predict, so the filter is unchanged then too.
     pub fn step(
         &mut self,
         odometry: Odometry,
@@ -635,12 +669,41 @@ impl Ekf {
     ) -> Result<FrameReport, EkfError> {
         check_odometry(odometry)?;
         let checked = check_frame(measurements)?;
+        // The predict changes only the pose entries of the mean and the pose rows/columns of
+        // the covariance: keep them (O(n)) to undo it if the update fails.
+        let n = self.mean.len();
+        let saved_pose: Vec<f64> = self.mean[..POSE_DIM].to_vec();
+        let saved_rows: Vec<f64> = (0..n)
+            .flat_map(|j| (0..POSE_DIM).map(move |i| (i, j)))
+            .map(|(i, j)| self.cov[(i, j)])
+            .collect();
         self.predict(odometry)?;
-        let mut report = self.update_frame(measurements)?;
+        // New landmarks are checked against the predicted state before the update commits
+        // anything (the update only shrinks the pose covariance, so a landmark that is finite
+        // now stays finite after it).
+        let new_ok = checked
+            .iter()
+            .filter(|m| !self.slot_of.contains_key(&m.id))
+            .try_for_each(|m| self.augment_prepare(m).map(drop));
+        let mut report = match new_ok.and_then(|()| self.update_frame(measurements)) {
+            Ok(report) => report,
+            Err(error) => {
+                self.mean[..POSE_DIM].copy_from_slice(&saved_pose);
+                for j in 0..n {
+                    for i in 0..POSE_DIM {
+                        let v = saved_rows[j * POSE_DIM + i];
+                        self.cov[(i, j)] = v;
+                        self.cov[(j, i)] = v;
+                    }
+                }
+                return Err(error);
+            }
+        };
         let unknown: Vec<CheckedMeasurement> =
             checked.into_iter().filter(|m| !self.slot_of.contains_key(&m.id)).collect();
         for m in &unknown {
-            self.augment_checked(m);
+            // Checked above; within the input limits it cannot fail after the update.
+            self.augment_checked(m)?;
             report.augmented += 1;
         }
         report.pruned = self.prune();

@@ -103,7 +103,7 @@ pub mod stats;
 pub use config::{EkfConfig, GATE_CHI2_95_2DOF, OdometryNoise, PrunePolicy};
 pub use error::EkfError;
 pub use filter::{
-    Ekf, FrameReport, LANDMARK_DIM, MEASUREMENT_DOF, Measurement, MeasurementOutcome,
-    MeasurementStatus, POSE_DIM, PositionStd,
+    Ekf, FrameReport, LANDMARK_DIM, MAX_COVARIANCE_M2, MAX_POINT_M, MEASUREMENT_DOF, Measurement,
+    MeasurementOutcome, MeasurementStatus, POSE_DIM, PositionStd,
 };
 pub use model::{Odometry, Pose2};

@@ -193,3 +193,46 @@ fn good_calls_do_change_the_state() {
     ekf.update_frame(&[good(1, 2.2, 0.8)]).unwrap();
     assert_ne!(snapshot(&ekf), before);
 }
+
+#[test]
+fn absurd_but_finite_measurements() {
+    check(
+        |e| e.update(&good(1, 2e6, 0.0)).map(drop),
+        "landmark 1: p_landmark_in_rover[0] = 2000000 is beyond the limit",
+    );
+    check(
+        |e| e.augment(&with_cov(9, [[1e13, 0.0], [0.0, 1.0]])),
+        "landmark 9: covariance[0][0] = 10000000000000 is beyond",
+    );
+}
+
+#[test]
+fn a_non_finite_augment_is_refused() {
+    // A state whose pose covariance is finite but enormous: the new landmark's covariance
+    // would overflow.
+    let mut cov = nalgebra::DMatrix::<f64>::identity(3, 3) * 1e300;
+    cov[(2, 2)] = 1e300;
+    let mut ekf = Ekf::from_state(EkfConfig::default(), &[0.0, 0.0, 0.0], &cov, &[]).unwrap();
+    let before = snapshot(&ekf);
+    let error = ekf.augment(&good(9, 5e5, 5e5)).unwrap_err();
+    assert_eq!(error, EkfError::NonFiniteAugment { id: 9 });
+    assert_eq!(snapshot(&ekf), before);
+    // Inside `step` the same failure also undoes the predict.
+    let error = ekf.step(Odometry::new(0.4, 0.1, 0.04), &[good(9, 5e5, 5e5)]).unwrap_err();
+    assert_eq!(error, EkfError::NonFiniteAugment { id: 9 });
+    assert_eq!(snapshot(&ekf), before);
+}
+
+#[test]
+fn a_numerical_failure_inside_step_undoes_the_predict() {
+    // A map with a landmark 1e5 m away and a covariance of 1e300: the innovation covariance
+    // overflows, so the update fails after the predict has run; the filter must come back
+    // exactly as it was.
+    let cov = nalgebra::DMatrix::<f64>::identity(5, 5) * 1e300;
+    let mut ekf =
+        Ekf::from_state(EkfConfig::default(), &[0.0, 0.0, 0.0, 1e5, 0.0], &cov, &[50]).unwrap();
+    let before = snapshot(&ekf);
+    let error = ekf.step(Odometry::new(0.4, 0.1, 0.04), &[good(50, 1e5, 0.0)]).unwrap_err();
+    assert!(matches!(error, EkfError::NumericalFailure { id: 50, .. }), "{error}");
+    assert_eq!(snapshot(&ekf), before);
+}
