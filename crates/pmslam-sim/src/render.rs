@@ -19,16 +19,21 @@ use crate::terrain::{PYRAMID_BLOCKS, Terrain};
 /// Fine ray-marching step, in grid cells of horizontal travel.
 const MARCH_STEP_CELLS: f32 = 1.0;
 /// Secant refinements of a bracketed hit.
-const SECANT_ITERATIONS: usize = 2;
+const SECANT_ITERATIONS: usize = 3;
 /// How far past a block boundary the march resumes, metres of ray (beats f32 rounding at the
 /// boundary while staying far below a cell).
 const BOUNDARY_NUDGE_M: f32 = 1e-5;
 /// Grey level of a ray that leaves the terrain without hitting it (the black lunar sky).
 const SKY_LEVEL: u8 = 0;
-/// A ray starts its march at this fraction of the horizontal reach of the hit below it (see
-/// [`Renderer::render`]): 2% short, 4 to 15 cm, far more than the millimetres by
-/// which a column's rays leave one vertical plane.
-const COHERENCE_MARGIN: f32 = 0.98;
+/// A ray starts its march at this fraction of the horizontal reach of the hit below it, and
+/// at least `COHERENCE_MIN_CELLS` short of it (see [`Renderer::render`]): 2 to 7.5 cm on the
+/// paper's camera, well beyond the millimetres by which a column's rays leave one vertical
+/// plane.
+const COHERENCE_MARGIN: f32 = 0.99;
+/// Plain fine steps a coherent start takes before handing over to the pyramid.
+const COHERENT_STEPS: usize = 16;
+/// The least margin of a coherent start, grid cells.
+const COHERENCE_MIN_CELLS: f32 = 2.0;
 /// Entries of the tone-curve table (linear radiance to grey level, interpolated).
 const TONE_TABLE_SIZE: usize = 4096;
 
@@ -218,12 +223,7 @@ impl Renderer {
                     let dw = [c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]];
                     let dg = [dw[0] * inv_cell, dw[1] * inv_cell, dw[2]];
                     let horizontal = (dg[0] * dg[0] + dg[1] * dg[1]).sqrt();
-                    let t_min = if horizontal > 0.0 {
-                        COHERENCE_MARGIN * reach_below / horizontal
-                    } else {
-                        0.0
-                    };
-                    let hit = trace(terrain, og, dg, t_min);
+                    let hit = trace(terrain, og, dg, coherent_start(reach_below, horizontal));
                     let mut level = match hit {
                         Some(t) => {
                             reach_below = t * horizontal;
@@ -274,6 +274,13 @@ impl Renderer {
     }
 }
 
+/// Where a ray of horizontal speed `horizontal` (cells per metre of ray) starts its march,
+/// given the horizontal reach (cells) of the hit of the ray below it: see `COHERENCE_MARGIN`.
+fn coherent_start(reach_below: f32, horizontal: f32) -> f32 {
+    let start = (reach_below * COHERENCE_MARGIN).min(reach_below - COHERENCE_MIN_CELLS);
+    if horizontal > 0.0 { start.max(0.0) / horizontal } else { 0.0 }
+}
+
 /// McEwen's lunar-Lambert law: `(1 - L) μ₀ + L · 2μ₀ / (μ₀ + μ)` (Lambert mixed with
 /// Lommel-Seeliger), μ₀ and μ the cosines of incidence and emission.
 fn lunar_lambert(mu0: f32, mu: f32, lambda: f32) -> f32 {
@@ -297,7 +304,27 @@ fn normalise(a: [f32; 3]) -> [f32; 3] {
 /// the crossing and secant steps refine it.
 pub(crate) fn trace(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option<f32> {
     if t_min > 0.0 {
-        match trace_from(terrain, o, d, t_min) {
+        // A coherent start is a few centimetres short of the hit: plain steps find it sooner
+        // than the pyramid would, and the pyramid takes over if they do not.
+        let ray = Ray { o, d, terrain };
+        let step = march_step(terrain, d);
+        let cells = (terrain.samples_per_side() - 1) as f32;
+        let (mut ta, mut fa) = (t_min, ray.f(t_min));
+        if fa > 0.0 {
+            for _ in 0..COHERENT_STEPS {
+                let tb = ta + step;
+                let fb = ray.f(tb);
+                if fb <= 0.0 {
+                    let t = refine(&ray, ta, fa, tb, fb);
+                    let (x, y) = (o[0] + t * d[0], o[1] + t * d[1]);
+                    let inside = (0.0..=cells).contains(&x) && (0.0..=cells).contains(&y);
+                    return inside.then_some(t);
+                }
+                (ta, fa) = (tb, fb);
+            }
+        }
+        let resume = if fa > 0.0 { ta } else { t_min };
+        match trace_from(terrain, o, d, resume) {
             Some(Start::Hit(t)) => return Some(t),
             Some(Start::Miss) => return None,
             None => {} // started under the surface: march the whole ray
@@ -349,8 +376,7 @@ fn trace_from(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option
     let inv = |x: f32| if x == 0.0 { 0.0 } else { 1.0 / x };
     let inv_d = [inv(d[0]), inv(d[1])];
     let next = [u32::from(d[0] > 0.0), u32::from(d[1] > 0.0)];
-    let horizontal = (d[0] * d[0] + d[1] * d[1]).sqrt();
-    let step = MARCH_STEP_CELLS / horizontal.max(d[2].abs() / terrain.cell_m() as f32).max(1e-6);
+    let step = march_step(terrain, d);
     let pyramid = terrain.pyramid();
     let top = pyramid.len() - 1;
     // A coherent start is close to the surface, where the coarse levels cannot skip.
@@ -426,6 +452,13 @@ fn trace_from(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option
     } else {
         Start::Miss
     })
+}
+
+/// The fine march step along a ray, metres: `MARCH_STEP_CELLS` of horizontal travel (or of
+/// vertical travel, for steep rays).
+fn march_step(terrain: &Terrain, d: [f32; 3]) -> f32 {
+    let horizontal = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    MARCH_STEP_CELLS / horizontal.max(d[2].abs() / terrain.cell_m() as f32).max(1e-6)
 }
 
 /// A ray in grid coordinates over a terrain.
@@ -643,21 +676,20 @@ mod tests {
                 let dg = [(d[0] / cell) as f32, (d[1] / cell) as f32, d[2] as f32];
                 let horizontal = dg[0].hypot(dg[1]);
                 let full = super::trace(terrain, og, dg, 0.0);
-                let coherent = super::trace(
-                    terrain,
-                    og,
-                    dg,
-                    super::COHERENCE_MARGIN * reach_below / horizontal,
-                );
+                let coherent =
+                    super::trace(terrain, og, dg, super::coherent_start(reach_below, horizontal));
                 reach_below = full.map_or(0.0, |t| t * horizontal);
                 total += 1;
                 match (full, coherent) {
                     (Some(a), Some(b)) => {
-                        // Marches from different starts sample a crossing at different points,
-                        // so a steep rock face is located to a few mm either way; a skipped
-                        // occluder would put the coherent hit a whole rock further away.
+                        // Marches from different starts sample a crossing at different points
+                        // (one-cell steps), so a sliver of rock thinner than a cell can be
+                        // stepped over by one and caught by the other: within 1.5 cells of
+                        // travel (1 / horizontal metres per cell). A skipped occluder would put
+                        // the coherent hit a whole rock further away.
+                        let cell_of_travel = 1.0 / horizontal;
                         assert!(
-                            b - a < cell as f32,
+                            b - a < 1.5 * cell_of_travel,
                             "u {u} v {v}: coherent {b} m beyond full {a} m"
                         );
                         if (a - b).abs() < 1e-3 {

@@ -575,7 +575,8 @@ impl Terrain {
                 } - drop;
                 // Visibility ramps from 0 to 1 as the surface rises through the shadow volume.
                 let v = ((h - upstream) / soft + 0.5).clamp(0.0, 1.0);
-                lit[idx(m, k)] = (v * 255.0).round() as u8;
+                // v in [0, 1]: truncating v·255 + 0.5 rounds (no libm call).
+                lit[idx(m, k)] = (v * 255.0 + 0.5) as u8;
                 cur[k] = h.max(upstream);
             }
             std::mem::swap(&mut prev, &mut cur);
