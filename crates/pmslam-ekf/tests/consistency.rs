@@ -34,7 +34,7 @@ const FOOTPRINT_HALF_ANGLE_RAD: f64 = 15.0 * PI / 180.0;
 const SIGMA_FORWARD_M: (f64, f64) = (0.02, 0.01); // σ = a + b·range
 const SIGMA_LATERAL_M: (f64, f64) = (0.01, 0.004);
 /// The simulated odometry noise, which the filter is also given. Heading drift of 0.25°/m and
-/// 2 % of the turn keeps the heading uncertainty (3σ at most ≈ 0.03 rad over the loop) in the
+/// 2 % of the turn keeps the heading uncertainty (3σ at most ≈ 0.06 rad over the loop) in the
 /// range where the EKF's linearisation holds; with 0.5°/m or more the EKF shows its well-known
 /// over-confidence from heading linearisation (time-averaged NEES 3.5-3.7 instead of 3 on the
 /// seeds tried; Bailey et al., ICRA 2006, "Consistency of the EKF-SLAM algorithm").
