@@ -89,6 +89,19 @@
 //!   outliers, not as a matter of course at 95 %, or use a wider gate
 //!   ([`stats::chi_square_quantile`] gives any other level).
 //!
+//! # Where each property is shown
+//!
+//! - `tests/consistency.rs`: NEES/NIS in simulation (writes
+//!   `$CARGO_TARGET_TMPDIR/pmslam-ekf-consistency.csv`: error and ±3σ per step, average NEES
+//!   and NIS with their bounds).
+//! - `tests/covariance_health.rs`: 10 000 steps at half the optimal gain (symmetry, PSD, NEES),
+//!   exact symmetry at 1000 landmarks, pruning.
+//! - `tests/dense_reference.rs`: predict, update and augment against dense n×n textbook
+//!   formulas; `model` unit tests: every Jacobian against finite differences.
+//! - `tests/bad_input.rs`: every bad input is an error and leaves the state bit-identical.
+//! - `benches/frame.rs`: one frame of 20 measurements at 50, 200 and 1000 landmarks, the fitted
+//!   exponent, and the comparison with the memory bandwidth.
+//!
 //! Start from [`Ekf`] and [`EkfConfig`]; the models and their Jacobians are in [`model`], the
 //! chi-square functions for gates and consistency bounds in [`stats`].
 #![deny(missing_docs)]
