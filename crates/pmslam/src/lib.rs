@@ -10,5 +10,7 @@ pub use pmslam_features as features;
 pub use pmslam_reconf as reconf;
 pub use pmslam_sim as sim;
 
+pub mod config;
 pub mod dataset;
+pub mod toml_section;
 pub mod trajectory;
