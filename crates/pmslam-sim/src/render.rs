@@ -257,14 +257,10 @@ impl Renderer {
 
     /// Radiance at a hit (grid coordinates), seen along world direction `d`.
     fn shade(&self, terrain: &Terrain, g: [f32; 2], d: [f32; 3]) -> f32 {
-        let cell = terrain.cell_m() as f32;
-        // Normal from central differences over one cell either side.
-        let hx = terrain.height_grid(g[0] + 1.0, g[1]) - terrain.height_grid(g[0] - 1.0, g[1]);
-        let hy = terrain.height_grid(g[0], g[1] + 1.0) - terrain.height_grid(g[0], g[1] - 1.0);
-        let n = normalise([-hx / (2.0 * cell), -hy / (2.0 * cell), 1.0]);
+        let [hx, hy, albedo, lit] = terrain.shading_grid(g[0], g[1]);
+        let n = normalise([-hx, -hy, 1.0]);
         let mu0 = dot(n, self.sun);
         let mu = (-dot(n, d)).max(1e-3);
-        let (albedo, lit) = terrain.albedo_lit_grid(g[0], g[1]);
         let direct = if mu0 > 0.0 {
             lunar_lambert(mu0, mu, self.settings.lunar_lambert as f32)
         } else {

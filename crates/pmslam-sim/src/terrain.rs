@@ -150,8 +150,8 @@ pub struct Terrain {
     origin: f64,
     heights: Vec<f32>,
     albedo: Vec<f32>,
-    /// Direct-sun visibility per sample, 0 (cast shadow) to 255 (lit).
-    lit: Vec<u8>,
+    /// Per sample: ∂h/∂x and ∂h/∂y (central differences), albedo, sun visibility (0..1).
+    shading: Vec<[f32; 4]>,
     /// Max-height pyramids, one per entry of `PYRAMID_BLOCKS`: (blocks per side, maxima).
     pyramid: Vec<(usize, Vec<f32>)>,
     min_height: f32,
@@ -233,7 +233,7 @@ impl Terrain {
             origin,
             heights,
             albedo,
-            lit: Vec::new(),
+            shading: Vec::new(),
             pyramid: Vec::new(),
             min_height: 0.0,
             max_height: 0.0,
@@ -268,7 +268,10 @@ impl Terrain {
                 radius_m: exposed_radius(shape),
             });
         }
-        terrain.lit = terrain.shadow_map();
+        let lit = terrain.shadow_map();
+        terrain.shading = terrain.shading_table(&lit);
+        // The albedo lives on in the shading table.
+        terrain.albedo = Vec::new();
         terrain.build_pyramid();
         Ok(terrain)
     }
@@ -341,29 +344,17 @@ impl Terrain {
         bilinear(&self.heights, self.n, gx, gy)
     }
 
-    /// Bilinear albedo and sun visibility (0..1) in grid coordinates.
-    #[inline]
-    pub(crate) fn albedo_lit_grid(&self, gx: f32, gy: f32) -> (f32, f32) {
+    /// Bilinear shading inputs in grid coordinates: the height gradient (∂h/∂x, ∂h/∂y, per
+    /// metre), the albedo and the sun's visibility (0..1), from one interleaved table (one
+    /// cache line per corner instead of one per map).
+    #[inline(always)]
+    pub(crate) fn shading_grid(&self, gx: f32, gy: f32) -> [f32; 4] {
         let (i, j, fx, fy) = cell_of(self.n, gx, gy);
         let k = j * self.n + i;
         let n = self.n;
-        let a = lerp2(
-            self.albedo[k],
-            self.albedo[k + 1],
-            self.albedo[k + n],
-            self.albedo[k + n + 1],
-            fx,
-            fy,
-        );
-        let l = lerp2(
-            f32::from(self.lit[k]),
-            f32::from(self.lit[k + 1]),
-            f32::from(self.lit[k + n]),
-            f32::from(self.lit[k + n + 1]),
-            fx,
-            fy,
-        );
-        (a, l / 255.0)
+        let (a, b, c, d) =
+            (self.shading[k], self.shading[k + 1], self.shading[k + n], self.shading[k + n + 1]);
+        std::array::from_fn(|m| lerp2(a[m], b[m], c[m], d[m], fx, fy))
     }
 
     /// World x or y of grid coordinate 0, and the cell size: grid = (world - origin) / cell.
@@ -582,6 +573,27 @@ impl Terrain {
             std::mem::swap(&mut prev, &mut cur);
         }
         lit
+    }
+
+    /// Interleaves gradient, albedo and visibility per sample. Central differences over one
+    /// sample either side (one-sided at the edges): interpolating them bilinearly is the same
+    /// as differencing the bilinear surface one cell either side.
+    fn shading_table(&self, lit: &[u8]) -> Vec<[f32; 4]> {
+        let n = self.n;
+        let inv = (1.0 / self.cell) as f32;
+        let mut table = vec![[0.0f32; 4]; n * n];
+        table.par_chunks_mut(n).enumerate().for_each(|(j, row)| {
+            let (jm, jp) = (j.saturating_sub(1), (j + 1).min(n - 1));
+            for (i, entry) in row.iter_mut().enumerate() {
+                let (im, ip) = (i.saturating_sub(1), (i + 1).min(n - 1));
+                let h = |ii: usize, jj: usize| self.heights[jj * n + ii];
+                let gx = (h(ip, j) - h(im, j)) * inv / (ip - im) as f32;
+                let gy = (h(i, jp) - h(i, jm)) * inv / (jp - jm) as f32;
+                let k = j * n + i;
+                *entry = [gx, gy, self.albedo[k], f32::from(lit[k]) / 255.0];
+            }
+        });
+        table
     }
 
     fn build_pyramid(&mut self) {
