@@ -9,16 +9,18 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 
 mod features;
+mod plot;
 mod render;
 
 const USAGE: &str = "\
 usage: cargo xtask <command> [args]
 
 commands:
-  fis-surface [CONFIG] [--out FILE] [--n N]
+  fis-surface [CONFIG] [--out FILE] [--svg FILE] [--n N]
         sample the confidence surface of CONFIG's [fis] section (default
         configs/default.toml) over an N x N grid of (time, error) (default 31), the
-        paper's Figure 7; writes CSV (time,error,performance) to FILE or stdout
+        paper's Figure 7; writes CSV (time,error,performance) to FILE or stdout,
+        and with --svg a heat map
   render FIXTURE [--force]
         render a fixture's frames into the cache under target/ (e.g. fixtures/circle)
   features --detector surf IMAGE... --out DIR
@@ -43,11 +45,13 @@ pub fn resolve(path: &str) -> PathBuf {
 fn fis_surface(args: &[String]) -> Result<()> {
     let mut config = None;
     let mut out = None;
+    let mut svg = None;
     let mut n = 31usize;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--out" => out = Some(it.next().context("--out needs a file")?.clone()),
+            "--svg" => svg = Some(PathBuf::from(it.next().context("--svg needs a file")?)),
             "--n" => {
                 let v = it.next().context("--n needs a number")?;
                 n = v.parse().with_context(|| format!("--n: `{v}` is not a whole number"))?;
@@ -86,6 +90,18 @@ fn fis_surface(args: &[String]) -> Result<()> {
             csv.push_str(&format!("{x},{y},{}\n", surface.z[j * surface.x.len() + i]));
         }
     }
+    if let Some(file) = &svg {
+        create_parent(file)?;
+        plot::heatmap(
+            file,
+            &format!("Confidence `{}` of the FIS in {}", def.outputs[0].name, path.display()),
+            (&def.inputs[0].name, &def.inputs[1].name),
+            &surface.x,
+            &surface.y,
+            &surface.z,
+        )?;
+        println!("wrote {}", file.display());
+    }
     match out {
         Some(file) => {
             let file = PathBuf::from(file);
@@ -105,7 +121,16 @@ fn fis_surface(args: &[String]) -> Result<()> {
                 path.display()
             );
         }
-        None => print!("{csv}"),
+        None if svg.is_none() => print!("{csv}"),
+        None => {}
+    }
+    Ok(())
+}
+
+/// Creates the folder a file will be written to.
+pub fn create_parent(file: &Path) -> Result<()> {
+    if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     Ok(())
 }
