@@ -100,7 +100,31 @@ fn fis_surface(args: &[String]) -> Result<()> {
             &surface.y,
             &surface.z,
         )?;
-        println!("wrote {}", file.display());
+        // Slices of the surface: confidence against time at a few errors.
+        let slices = file.with_extension("slices.svg");
+        let nx = surface.x.len();
+        let picks = [0, (n - 1) / 4, (n - 1) / 2, 3 * (n - 1) / 4, n - 1];
+        let series = picks
+            .iter()
+            .map(|&j| plot::Series {
+                name: format!("{} = {:.3}", def.inputs[1].name, surface.y[j]),
+                points: (0..nx).map(|i| (surface.x[i], surface.z[j * nx + i])).collect(),
+                dashed: false,
+            })
+            .collect();
+        plot::line_chart(
+            &slices,
+            &plot::Chart {
+                title: &format!("`{}` against `{}`", def.outputs[0].name, def.inputs[0].name),
+                x_label: &def.inputs[0].name,
+                y_label: &def.outputs[0].name,
+                series,
+                hlines: Vec::new(),
+                vlines: Vec::new(),
+                equal_aspect: false,
+            },
+        )?;
+        println!("wrote {} and {}", file.display(), slices.display());
     }
     match out {
         Some(file) => {
