@@ -7,7 +7,6 @@ use std::io::{BufWriter, Write as _};
 use std::path::{Path, PathBuf};
 
 use image::GrayImage;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::recipe::{CameraSection, Recipe};
@@ -142,19 +141,28 @@ pub fn save_png(image: &GrayImage, path: &Path) -> Result<(), Error> {
 }
 
 /// Renders every frame of `scene` and writes a complete dataset folder at `dir` (created;
-/// existing files are overwritten). Frames render in parallel; `progress` is called once per
-/// finished frame (from any thread). The manifest is written last, so a folder with a
+/// existing files are overwritten). `progress` is called once per written frame (from any
+/// thread). The manifest is written last, so a folder with a
 /// manifest is complete.
 pub fn write_dataset(scene: &Scene, dir: &Path, progress: &(dyn Fn() + Sync)) -> Result<(), Error> {
     let recipe = scene.recipe();
     let frames_dir = dir.join(FRAMES_DIR);
     fs::create_dir_all(&frames_dir).map_err(io(&frames_dir))?;
-    (0..scene.frame_count()).into_par_iter().try_for_each(|i| {
-        let frame = scene.render_frame(i)?;
+    // One frame at a time (its columns in parallel: frames rendered side by side would fight
+    // over the cache), each frame's PNG written while the next one renders.
+    let save = |(i, frame): (usize, GrayImage)| -> Result<(), Error> {
         save_png(&frame, &frames_dir.join(frame_file_name(i)))?;
         progress();
-        Ok::<(), Error>(())
-    })?;
+        Ok(())
+    };
+    let mut pending: Option<(usize, GrayImage)> = None;
+    for i in 0..scene.frame_count() {
+        let (saved, rendered) =
+            rayon::join(|| pending.take().map(save).transpose(), || scene.render_frame(i));
+        saved?;
+        pending = Some((i, rendered?));
+    }
+    pending.map(save).transpose()?;
 
     let paths = scene.paths();
     let mut odometry = String::from(
