@@ -12,5 +12,6 @@ pub use pmslam_sim as sim;
 
 pub mod config;
 pub mod dataset;
+pub mod pipeline;
 pub mod toml_section;
 pub mod trajectory;
