@@ -13,5 +13,6 @@ pub use pmslam_sim as sim;
 pub mod config;
 pub mod dataset;
 pub mod pipeline;
+pub mod run;
 pub mod toml_section;
 pub mod trajectory;
