@@ -28,14 +28,29 @@ pub const DESCRIPTOR_SIGMA: f32 = 3.3;
 /// Length of a descriptor: 4x4 sub-regions x (Σdx, Σ|dx|, Σdy, Σ|dy|).
 pub const DESCRIPTOR_LEN: usize = SUBREGIONS * SUBREGIONS * 4;
 
+/// Orientation samples per `s` along each axis (Bay et al.: 1). 2 reduces the sampling noise
+/// of the sliding window's winner (measured: matching score +0.02 on the peers' pairs) at 4x
+/// the orientation cost, so Bay's 1 is kept.
+pub const ORIENTATION_SUBSTEPS: usize = 1;
 const SAMPLES: usize = DESCRIPTOR_WINDOW; // 20 samples per side of the window
 
 /// Tuning of [`SurfDescriptor`].
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DescriptorParams {
     /// U-SURF: skip the orientation assignment and describe every point upright (angle 0).
     /// Faster and more distinctive when the camera does not roll. Default `false`.
     pub upright: bool,
+    /// Read every s x s descriptor cell at its exact real-valued position and size (bilinear
+    /// integral image) instead of rounding it to whole pixels as Bay et al. do. Costs about
+    /// 4x the descriptor's memory reads; measured on the peers' 15 pairs it raises the
+    /// matching score from 0.52 to 0.55. Default `true`.
+    pub exact_sampling: bool,
+}
+
+impl Default for DescriptorParams {
+    fn default() -> Self {
+        Self { upright: false, exact_sampling: true }
+    }
 }
 
 impl DescriptorParams {
@@ -65,8 +80,9 @@ pub struct Descriptor {
 #[derive(Debug, Clone)]
 pub struct SurfDescriptor {
     params: DescriptorParams,
-    /// Orientation samples: offsets in units of `s` and Gaussian weights.
-    orientation_samples: Vec<(f32, f32, f32)>,
+    /// Orientation samples: lattice offsets (units of `s / ORIENTATION_SUBSTEPS`) and
+    /// Gaussian weights.
+    orientation_samples: Vec<(usize, usize, f32)>,
     /// Gaussian weights of the 20x20 descriptor samples.
     weights: [[f32; SAMPLES]; SAMPLES],
 }
@@ -78,14 +94,17 @@ impl SurfDescriptor {
     /// When a parameter is out of range.
     pub fn new(params: DescriptorParams) -> Result<Self, FeatureError> {
         params.validate()?;
-        let r = ORIENTATION_RADIUS;
+        let sub = ORIENTATION_SUBSTEPS as i32;
+        let r = ORIENTATION_RADIUS * sub;
         let mut orientation_samples = Vec::new();
         for j in -r..=r {
             for i in -r..=r {
                 if i * i + j * j <= r * r {
-                    let d2 = (i * i + j * j) as f32;
-                    let wgt = (-d2 / (2.0 * ORIENTATION_SIGMA * ORIENTATION_SIGMA)).exp();
-                    orientation_samples.push((i as f32, j as f32, wgt));
+                    let (x, y) = (i as f32 / sub as f32, j as f32 / sub as f32);
+                    let wgt =
+                        (-(x * x + y * y) / (2.0 * ORIENTATION_SIGMA * ORIENTATION_SIGMA)).exp();
+                    // Stored relative to the lattice origin (offset -r).
+                    orientation_samples.push(((i + r) as usize, (j + r) as usize, wgt));
                 }
             }
         }
@@ -108,77 +127,162 @@ impl SurfDescriptor {
     /// Assigns each keypoint's orientation (unless upright) and returns its descriptor, in the
     /// same order.
     pub fn describe(&self, integral: &IntegralImage, keypoints: &mut [Keypoint]) -> Vec<Descriptor> {
+        if integral.width() == 0 || integral.height() == 0 {
+            // Nothing to sample: every descriptor is the all-zero vector.
+            return keypoints
+                .iter()
+                .map(|kp| Descriptor { values: [0.0; DESCRIPTOR_LEN], laplacian_positive: kp.laplacian_positive })
+                .collect();
+        }
         keypoints
             .par_iter_mut()
-            .map(|kp| {
-                let angle = if self.params.upright {
-                    kp.angle = None;
-                    0.0
-                } else {
-                    let a = self.orientation(integral, kp);
-                    kp.angle = Some(a);
-                    a
-                };
-                self.descriptor(integral, kp, angle)
-            })
+            .map_init(
+                || Vec::with_capacity(self.orientation_samples.len()),
+                |scratch, kp| {
+                    let angle = if self.params.upright {
+                        kp.angle = None;
+                        0.0
+                    } else {
+                        let a = self.orientation_with(integral, kp, scratch);
+                        kp.angle = Some(a);
+                        a
+                    };
+                    self.descriptor(integral, kp, angle)
+                },
+            )
             .collect()
     }
 
     /// Dominant orientation of `kp` in `[0, 2 pi)` (§4.1): Gaussian-weighted Haar responses
     /// (side 4s) within radius 6s, summed over a sliding window of pi/3; the longest sum wins.
+    ///
+    /// Samples are spaced `s / ORIENTATION_SUBSTEPS` (Bay et al.: `s`), each wavelet centred
+    /// on its exact position; all wavelet corners then lie on one lattice around the point,
+    /// so the integral image is read once per lattice node.
     #[must_use]
     pub fn orientation(&self, integral: &IntegralImage, kp: &Keypoint) -> f32 {
-        let s = kp.scale;
-        let half = haar_half_side(ORIENTATION_HAAR_SIDE * s);
-        let reach = ORIENTATION_RADIUS as f32 * s + half as f32 + 2.0;
-        let inside = window_inside(integral, kp, reach);
-        let mut samples: Vec<(f32, f32, f32)> = Vec::with_capacity(self.orientation_samples.len());
+        if integral.width() == 0 || integral.height() == 0 {
+            return 0.0;
+        }
+        self.orientation_with(integral, kp, &mut Vec::new())
+    }
+
+    fn orientation_with(
+        &self,
+        integral: &IntegralImage,
+        kp: &Keypoint,
+        samples: &mut Vec<(f32, f32, f32)>,
+    ) -> f32 {
+        const HALF: usize = ORIENTATION_HAAR_SIDE as usize / 2 * ORIENTATION_SUBSTEPS;
+        const R: usize = ORIENTATION_RADIUS as usize * ORIENTATION_SUBSTEPS + HALF;
+        const N: usize = 2 * R + 1;
+        let step = kp.scale / ORIENTATION_SUBSTEPS as f32;
+        // Lattice of integral values at (x + k step, y + l step), k, l in -R..=R; nodes of one
+        // column share their horizontal interpolation, nodes of one row the vertical one.
+        let cols: [(usize, f32); N] =
+            std::array::from_fn(|k| Corner::axis(kp.x + (k as f32 - R as f32) * step, integral.width()));
+        let rows: [(usize, f32); N] =
+            std::array::from_fn(|l| Corner::axis(kp.y + (l as f32 - R as f32) * step, integral.height()));
+        let mut lattice = [[Corner::default(); N]; N];
+        for (row, &(iv, fv)) in lattice.iter_mut().zip(&rows) {
+            for (c, &(iu, fu)) in row.iter_mut().zip(&cols) {
+                *c = Corner::from_cell(integral, iu, fu, iv, fv);
+            }
+        }
+        samples.clear();
         for &(i, j, wgt) in &self.orientation_samples {
-            let (px, py) = (kp.x + i * s, kp.y + j * s);
-            let (dx, dy) =
-                if inside { haar::<false>(integral, px, py, half) } else { haar::<true>(integral, px, py, half) };
+            // Stored offsets start at -radius; the lattice at -R = -(radius + HALF).
+            let (c, r) = (i + HALF, j + HALF);
+            let f = |dr: isize, dc: isize| {
+                lattice[(r as isize + dr * HALF as isize) as usize]
+                    [(c as isize + dc * HALF as isize) as usize]
+            };
+            // Wavelets of side 2 HALF lattice steps: right - left, bottom - top.
+            let dx = Corner::combine(&[
+                (f(1, 1), 1),
+                (f(-1, 1), -1),
+                (f(1, 0), -2),
+                (f(-1, 0), 2),
+                (f(1, -1), 1),
+                (f(-1, -1), -1),
+            ]);
+            let dy = Corner::combine(&[
+                (f(1, 1), 1),
+                (f(1, -1), -1),
+                (f(0, 1), -2),
+                (f(0, -1), 2),
+                (f(-1, 1), 1),
+                (f(-1, -1), -1),
+            ]);
             if dx != 0.0 || dy != 0.0 {
                 let (dx, dy) = (dx * wgt, dy * wgt);
                 samples.push((fast_atan2(dy, dx), dx, dy));
             }
         }
-        dominant_direction(&mut samples)
+        dominant_direction(samples)
     }
 
     /// The descriptor of `kp` at orientation `angle` (§4.2).
+    ///
+    /// The Haar wavelets (side 2s) are taken in the keypoint's rotated frame: the window is
+    /// covered by a 21x21 lattice of s x s cells (spacing s, rotated by `angle`), each cell's
+    /// integral read from the integral image at its exact real-valued position, and each of the
+    /// 20x20 samples is the wavelet made of the 2x2 cells around it. Bay et al. instead take
+    /// axis-aligned wavelets at rounded positions and rotate the responses, which is cheaper
+    /// but not sub-pixel-covariant (measured on the peers' pairs: matching score 0.46 against
+    /// 0.55 with exact positions).
     #[must_use]
     pub fn descriptor(&self, integral: &IntegralImage, kp: &Keypoint, angle: f32) -> Descriptor {
+        const CELLS: usize = SAMPLES + 1;
+        if integral.width() == 0 || integral.height() == 0 {
+            return Descriptor {
+                values: [0.0; DESCRIPTOR_LEN],
+                laplacian_positive: kp.laplacian_positive,
+            };
+        }
         let s = kp.scale;
-        let half = haar_half_side(DESCRIPTOR_HAAR_SIDE * s);
         let (sin, cos) = angle.sin_cos();
-        let reach = sample_offset(0).abs() * s * std::f32::consts::SQRT_2 + half as f32 + 2.0;
-        let inside = window_inside(integral, kp, reach);
+        let half = s / 2.0;
+        let mut cell = [[0.0f32; CELLS]; CELLS];
+        for (b, row) in cell.iter_mut().enumerate() {
+            let ov = (b as f32 - SAMPLES as f32 / 2.0) * s;
+            for (a, c) in row.iter_mut().enumerate() {
+                let ou = (a as f32 - SAMPLES as f32 / 2.0) * s;
+                let cx = kp.x + cos * ou - sin * ov;
+                let cy = kp.y + sin * ou + cos * ov;
+                *c = if self.params.exact_sampling { Corner::combine(&[
+                    (Corner::at(integral, cx + half, cy + half), 1),
+                    (Corner::at(integral, cx - half, cy + half), -1),
+                    (Corner::at(integral, cx + half, cy - half), -1),
+                    (Corner::at(integral, cx - half, cy - half), 1),
+                ]) } else {
+                    let wi = (s.round() as isize).max(1);
+                    let x0 = (cx + 0.5 - wi as f32 / 2.0).round() as isize;
+                    let y0 = (cy + 0.5 - wi as f32 / 2.0).round() as isize;
+                    integral.box_sum(x0, y0, x0 + wi, y0 + wi) as f32
+                };
+            }
+        }
         let mut sums = [[0.0f32; 4]; SUBREGIONS * SUBREGIONS];
         for v in 0..SAMPLES {
-            let ov = sample_offset(v) * s;
             for u in 0..SAMPLES {
-                let ou = sample_offset(u) * s;
-                let px = kp.x + cos * ou - sin * ov;
-                let py = kp.y + sin * ou + cos * ov;
-                let (dx, dy) = if inside {
-                    haar::<false>(integral, px, py, half)
-                } else {
-                    haar::<true>(integral, px, py, half)
-                };
                 let wgt = self.weights[v][u];
-                // Responses in the keypoint's frame.
-                let rx = wgt * (cos * dx + sin * dy);
-                let ry = wgt * (-sin * dx + cos * dy);
-                let cell = &mut sums[(v / SAMPLES_PER_SUBREGION) * SUBREGIONS + u / SAMPLES_PER_SUBREGION];
-                cell[0] += rx;
-                cell[1] += rx.abs();
-                cell[2] += ry;
-                cell[3] += ry.abs();
+                let (c00, c01) = (cell[v][u], cell[v][u + 1]);
+                let (c10, c11) = (cell[v + 1][u], cell[v + 1][u + 1]);
+                // Wavelets in the keypoint's frame: right minus left, lower minus upper.
+                let rx = wgt * (c01 + c11 - c00 - c10);
+                let ry = wgt * (c10 + c11 - c00 - c01);
+                let sub = &mut sums
+                    [(v / SAMPLES_PER_SUBREGION) * SUBREGIONS + u / SAMPLES_PER_SUBREGION];
+                sub[0] += rx;
+                sub[1] += rx.abs();
+                sub[2] += ry;
+                sub[3] += ry.abs();
             }
         }
         let mut values = [0.0f32; DESCRIPTOR_LEN];
-        for (chunk, cell) in values.chunks_exact_mut(4).zip(&sums) {
-            chunk.copy_from_slice(cell);
+        for (chunk, sub) in values.chunks_exact_mut(4).zip(&sums) {
+            chunk.copy_from_slice(sub);
         }
         let norm = values.iter().map(|v| v * v).sum::<f32>().sqrt();
         if norm > 0.0 {
@@ -194,44 +298,62 @@ fn sample_offset(u: usize) -> f32 {
     u as f32 - (SAMPLES as f32 - 1.0) / 2.0
 }
 
-/// Half the side of a Haar wavelet of nominal side `side` px, rounded so the side is even
-/// (the two halves balanced around the centre) and at least 2.
-#[inline]
-fn haar_half_side(side: f32) -> i32 {
-    ((side / 2.0).round() as i32).max(1)
+/// The integral table at a real-valued position, split into the table entry at the cell's
+/// top-left node (`base`, exact) and the bilinear increment over it (`frac`, small): box sums
+/// of nearby corners then cancel the large bases exactly in integer arithmetic and keep `f32`
+/// precision for the fractions (the raw entries reach 2^26 on a 512x512 frame, beyond `f32`'s
+/// 24-bit mantissa).
+#[derive(Debug, Clone, Copy, Default)]
+struct Corner {
+    base: u32,
+    frac: f32,
 }
 
-/// Whether every box of a window reaching `reach` px from `kp` lies inside the image.
-#[inline]
-fn window_inside(integral: &IntegralImage, kp: &Keypoint, reach: f32) -> bool {
-    kp.x - reach >= 0.0
-        && kp.y - reach >= 0.0
-        && kp.x + reach <= integral.width() as f32
-        && kp.y + reach <= integral.height() as f32
-}
+impl Corner {
+    /// Bilinear interpolation is exact for the piecewise-constant image. `(ex, ey)` is a
+    /// pixel-edge position in pixel-centre coordinates (the edge left of column `k` is at
+    /// `k - 0.5`), clamped to the image, so area outside counts as 0. The table must be at
+    /// least 1x1 (callers check).
+    #[inline]
+    fn at(integral: &IntegralImage, ex: f32, ey: f32) -> Self {
+        let (iu, fu) = Self::axis(ex, integral.width());
+        let (iv, fv) = Self::axis(ey, integral.height());
+        Self::from_cell(integral, iu, fu, iv, fv)
+    }
 
-/// Haar wavelet responses `(dx, dy)` (right minus left, bottom minus top) of side `2 half`
-/// centred on the pixel corner nearest to `(px, py)`; with `CLAMP` the boxes are clipped to
-/// the image (outside counts as 0), without it the caller guarantees they are inside.
-#[inline]
-fn haar<const CLAMP: bool>(integral: &IntegralImage, px: f32, py: f32, half: i32) -> (f32, f32) {
-    // The split between columns k-1 and k lies at x = k - 0.5 (pixel-centre coordinates).
-    let kx = (px + 0.5).round() as i32;
-    let ky = (py + 0.5).round() as i32;
-    let (w, h) = (integral.width() as i32, integral.height() as i32);
-    let clamp = |v: i32, hi: i32| if CLAMP { v.clamp(0, hi) } else { v };
-    let (x0, x1, x2) = (clamp(kx - half, w), clamp(kx, w), clamp(kx + half, w));
-    let (y0, y1, y2) = (clamp(ky - half, h), clamp(ky, h), clamp(ky + half, h));
-    let stride = integral.stride();
-    let d = integral.data();
-    let at = |x: i32, y: i32| -> u32 { d.get(y as usize * stride + x as usize).copied().unwrap_or(0) };
-    let (a00, a01, a02) = (at(x0, y0), at(x1, y0), at(x2, y0));
-    let (a10, a12) = (at(x0, y1), at(x2, y1));
-    let (a20, a21, a22) = (at(x0, y2), at(x1, y2), at(x2, y2));
-    // right - left = (I[y2][x2] - I[y0][x2] - I[y2][x1] + I[y0][x1]) - (I[y2][x1] - I[y0][x1] - I[y2][x0] + I[y0][x0])
-    let dx = a22.wrapping_sub(a02).wrapping_sub(a21.wrapping_mul(2)).wrapping_add(a01.wrapping_mul(2)).wrapping_add(a20).wrapping_sub(a00);
-    let dy = a22.wrapping_sub(a20).wrapping_sub(a12.wrapping_mul(2)).wrapping_add(a10.wrapping_mul(2)).wrapping_add(a02).wrapping_sub(a00);
-    (dx as i32 as f32, dy as i32 as f32)
+    /// Table cell index and fraction along one axis of length `n >= 1` for edge position `e`.
+    #[inline]
+    fn axis(e: f32, n: usize) -> (usize, f32) {
+        let u = (e + 0.5).clamp(0.0, n as f32);
+        // Truncation is floor here (u >= 0); NaN becomes 0.
+        let i = (u as usize).min(n - 1);
+        (i, u - i as f32)
+    }
+
+    #[inline]
+    fn from_cell(integral: &IntegralImage, iu: usize, fu: f32, iv: usize, fv: f32) -> Self {
+        let stride = integral.stride();
+        let d = integral.data();
+        let k = iv * stride + iu;
+        let (a, b, c, e) = (d[k], d[k + 1], d[k + stride], d[k + stride + 1]);
+        let db = b.wrapping_sub(a) as i32 as f32;
+        let dc = c.wrapping_sub(a) as i32 as f32;
+        let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;
+        Self { base: a, frac: fu * db + fv * dc + fu * fv * de }
+    }
+
+    /// `sum(weight * value)` over corners whose weights sum to zero (a box or a wavelet): the
+    /// bases cancel to a small exact integer.
+    #[inline]
+    fn combine(terms: &[(Corner, i32)]) -> f32 {
+        let mut base = 0u32;
+        let mut frac = 0.0f32;
+        for &(c, wgt) in terms {
+            base = base.wrapping_add(c.base.wrapping_mul(wgt as u32));
+            frac += wgt as f32 * c.frac;
+        }
+        base as i32 as f32 + frac
+    }
 }
 
 /// The direction of the longest sum of `(dx, dy)` over all windows of width pi/3 of the
@@ -250,7 +372,7 @@ fn dominant_direction(samples: &mut [(f32, f32, f32)]) -> f32 {
     let (mut best, mut best_x, mut best_y) = (-1.0f64, 0.0f64, 0.0f64);
     for start in 0..n {
         while end < start + n && angle_at(end) < angle_at(start) + ORIENTATION_WINDOW {
-            let (_, dx, dy) = samples[end % n];
+            let (_, dx, dy) = samples[if end < n { end } else { end - n }];
             sx += f64::from(dx);
             sy += f64::from(dy);
             end += 1;

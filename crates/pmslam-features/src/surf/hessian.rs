@@ -37,11 +37,36 @@ pub struct HessianParams {
     /// Reject a maximum whose interpolated offset exceeds this many samples in x, y or scale
     /// (`(0, 1]`; 0.5 is Lowe's rule, 1 OpenCV's). Default 1.
     pub max_offset: f32,
+    /// How the scale is interpolated between the three filter sizes around a maximum.
+    /// Default [`ScaleInterpolation::LogLog`].
+    pub scale_interpolation: ScaleInterpolation,
+}
+
+/// Sub-scale interpolation rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ScaleInterpolation {
+    /// Bay et al.: the scale offset of the 3-D quadratic fit, linear in filter size `L`.
+    /// Filter sizes 40 % apart make it biased: up to +13 % on Gaussian blobs (measured with
+    /// the closed-form box responses; see `tests/localisation.rs`).
+    Linear,
+    /// A parabola through `(ln L, ln det)` of the three layers (the response of a blob is
+    /// close to a Gaussian in log scale), falling back to `(ln L, det)` when a neighbour's
+    /// determinant is not positive: within ~1 % on the same blobs. The x, y offsets still
+    /// come from the 3-D fit.
+    #[default]
+    LogLog,
 }
 
 impl Default for HessianParams {
     fn default() -> Self {
-        Self { octaves: 4, initial_step: 1, threshold: 0.0002, max_points: None, max_offset: 1.0 }
+        Self {
+            octaves: 4,
+            initial_step: 1,
+            threshold: 0.0002,
+            max_points: None,
+            max_offset: 1.0,
+            scale_interpolation: ScaleInterpolation::LogLog,
+        }
     }
 }
 
@@ -107,10 +132,26 @@ struct Layer {
     det: Vec<f32>,
 }
 
-impl Layer {
+/// A layer seen on an octave's sampling grid (`ratio` = octave step / layer step, so
+/// octave-grid index `(i, j)` is pixel `(i, j) * octave step`).
+#[derive(Debug, Clone, Copy)]
+struct View<'a> {
+    det: &'a [f32],
+    /// Layer samples per octave-grid row (`ratio * layer columns`).
+    row: usize,
+    ratio: usize,
+    side: usize,
+}
+
+impl<'a> View<'a> {
+    fn new(layer: &'a Layer, octave_step: usize) -> Self {
+        let ratio = octave_step / layer.step;
+        Self { det: &layer.det, row: ratio * layer.cols, ratio, side: layer.side }
+    }
+
     #[inline]
-    fn at(&self, x: usize, y: usize) -> f32 {
-        self.det[(y / self.step) * self.cols + x / self.step]
+    fn at(&self, i: usize, j: usize) -> f32 {
+        self.det[j * self.row + i * self.ratio]
     }
 }
 
@@ -223,21 +264,21 @@ impl FastHessian {
         }
         let threshold = self.params.threshold;
         let max_offset = self.params.max_offset;
+        let rule = self.params.scale_interpolation;
         let side_step = filter_side(octave, 1) - filter_side(octave, 0);
+        let views: [View<'_>; 4] = layers.map(|l| View::new(l, step));
         let found: Vec<Keypoint> = (lo..=hi_y)
             .into_par_iter()
             .flat_map_iter(|j| {
                 let mut row_points = Vec::new();
                 for i in lo..=hi_x {
                     for m in 1..=2 {
-                        let (x, y) = (i * step, j * step);
-                        let v = layers[m].at(x, y);
-                        if v <= threshold || !is_maximum(&layers, m, x, y, step, v) {
+                        let v = views[m].at(i, j);
+                        if v <= threshold || !is_maximum(&views, m, i, j, v) {
                             continue;
                         }
-                        if let Some(p) = interpolate(
-                            integral, &layers, m, x, y, step, side_step, octave, max_offset,
-                        ) {
+                        let ctx = Context { integral, step, side_step, octave, max_offset, rule };
+                        if let Some(p) = interpolate(&ctx, &views, m, i, j) {
                             row_points.push(p);
                         }
                     }
@@ -249,13 +290,22 @@ impl FastHessian {
     }
 }
 
-/// `true` when `v` (layer `m` at `(x, y)`) exceeds its 26 neighbours.
+/// `true` when `v` (layer `m` at grid `(i, j)`) exceeds its 26 neighbours; the own layer is
+/// checked first, where most candidates fail.
 #[inline]
-fn is_maximum(layers: &[&Layer; 4], m: usize, x: usize, y: usize, step: usize, v: f32) -> bool {
-    for (l, layer) in layers.iter().enumerate().take(m + 2).skip(m - 1) {
-        for yy in [y - step, y, y + step] {
-            for xx in [x - step, x, x + step] {
-                if layer.at(xx, yy) >= v && !(l == m && xx == x && yy == y) {
+fn is_maximum(views: &[View<'_>; 4], m: usize, i: usize, j: usize, v: f32) -> bool {
+    let own = &views[m];
+    for jj in [j - 1, j, j + 1] {
+        for ii in [i - 1, i, i + 1] {
+            if (ii != i || jj != j) && own.at(ii, jj) >= v {
+                return false;
+            }
+        }
+    }
+    for layer in [&views[m + 1], &views[m - 1]] {
+        for jj in [j - 1, j, j + 1] {
+            for ii in [i - 1, i, i + 1] {
+                if layer.at(ii, jj) >= v {
                     return false;
                 }
             }
@@ -264,25 +314,23 @@ fn is_maximum(layers: &[&Layer; 4], m: usize, x: usize, y: usize, step: usize, v
     true
 }
 
-/// Fits a 3-D quadratic to the 3x3x3 neighbourhood (Brown & Lowe 2002, as Bay et al. §3.3)
-/// and returns the refined point, or `None` when the fit is degenerate or the offset exceeds
-/// `max_offset` samples.
-#[allow(clippy::too_many_arguments)]
-fn interpolate(
-    integral: &IntegralImage,
-    layers: &[&Layer; 4],
-    m: usize,
-    x: usize,
-    y: usize,
+/// What the interpolation needs besides the neighbourhood.
+#[derive(Debug, Clone, Copy)]
+struct Context<'a> {
+    integral: &'a IntegralImage,
     step: usize,
     side_step: usize,
     octave: usize,
     max_offset: f32,
-) -> Option<Keypoint> {
-    let v = |l: usize, dx: isize, dy: isize| -> f64 {
-        let xx = (x as isize + dx * step as isize) as usize;
-        let yy = (y as isize + dy * step as isize) as usize;
-        f64::from(layers[l].at(xx, yy))
+    rule: ScaleInterpolation,
+}
+
+/// Fits a 3-D quadratic to the 3x3x3 neighbourhood (Brown & Lowe 2002, as Bay et al. §3.3)
+/// and returns the refined point, or `None` when the fit is degenerate or the offset exceeds
+/// `max_offset` samples.
+fn interpolate(ctx: &Context<'_>, views: &[View<'_>; 4], m: usize, i: usize, j: usize) -> Option<Keypoint> {
+    let v = |l: usize, di: isize, dj: isize| -> f64 {
+        f64::from(views[l].at((i as isize + di) as usize, (j as isize + dj) as usize))
     };
     let c = v(m, 0, 0);
     // Derivatives in sample units (x, y: one octave step; s: one layer).
@@ -311,21 +359,45 @@ fn interpolate(
     let ds = (hxx * (hyy * bs - by * hys) - hxy * (hxy * bs - by * hxs)
         + bx * (hxy * hys - hyy * hxs))
         / det;
-    let lim = f64::from(max_offset);
+    let lim = f64::from(ctx.max_offset);
     if !(dx.abs() <= lim && dy.abs() <= lim && ds.abs() <= lim) {
         return None;
     }
     let response = c + 0.5 * (gx * dx + gy * dy + gs * ds);
-    let side = layers[m].side as f64 + ds * side_step as f64;
+    let side = match ctx.rule {
+        ScaleInterpolation::Linear => views[m].side as f64 + ds * ctx.side_step as f64,
+        ScaleInterpolation::LogLog => {
+            let xs = [m - 1, m, m + 1].map(|l| (views[l].side as f64).ln());
+            let vs = [v(m - 1, 0, 0), c, v(m + 1, 0, 0)];
+            let ys = if vs.iter().all(|&d| d > 0.0) { vs.map(f64::ln) } else { vs };
+            parabola_vertex(xs, ys).map_or(views[m].side as f64, f64::exp)
+        }
+    };
+    let (x, y, step) = (i * ctx.step, j * ctx.step, ctx.step as f64);
     Some(Keypoint {
-        x: (x as f64 + dx * step as f64) as f32,
-        y: (y as f64 + dy * step as f64) as f32,
+        x: (x as f64 + dx * step) as f32,
+        y: (y as f64 + dy * step) as f32,
         scale: (f64::from(SIGMA_PER_FILTER_SIDE) * side) as f32,
         response: response as f32,
-        laplacian_positive: trace(integral, layers[m].side, x, y) > 0,
+        laplacian_positive: trace(ctx.integral, views[m].side, x, y) > 0,
         angle: None,
-        octave: octave as u8,
+        octave: ctx.octave as u8,
     })
+}
+
+/// Abscissa of the vertex of the parabola through three points with increasing `x`,
+/// clamped to `[x0, x2]`; `None` when the points do not bend downwards.
+fn parabola_vertex(x: [f64; 3], y: [f64; 3]) -> Option<f64> {
+    // Divided differences: y = y1 + a (t - x1) + b (t - x1)(t - x0)... solved directly.
+    let d01 = (y[1] - y[0]) / (x[1] - x[0]);
+    let d12 = (y[2] - y[1]) / (x[2] - x[1]);
+    let curvature = (d12 - d01) / (x[2] - x[0]);
+    if !(curvature < 0.0) {
+        return None;
+    }
+    // y' = d01 + curvature (2 t - x0 - x1) = 0.
+    let t = (x[0] + x[1]) / 2.0 - d01 / (2.0 * curvature);
+    Some(t.clamp(x[0], x[2]))
 }
 
 /// `Dxx + Dyy` (unnormalised) of the filter of side `side` centred on pixel `(x, y)`.

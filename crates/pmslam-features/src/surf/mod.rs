@@ -19,7 +19,7 @@ pub use descriptor::{
 };
 pub use hessian::{
     BASE_FILTER_SIDE, FastHessian, HESSIAN_DXY_WEIGHT, HessianParams, Keypoint, LAYERS_PER_OCTAVE,
-    MAX_OCTAVES, SIGMA_PER_FILTER_SIDE, filter_side,
+    MAX_OCTAVES, SIGMA_PER_FILTER_SIDE, ScaleInterpolation, filter_side,
 };
 pub use integral::IntegralImage;
 pub use matcher::{Match, Matcher, MatcherParams, squared_distance};
