@@ -169,6 +169,35 @@ mod tests {
     }
 
     #[test]
+    fn renders_a_tiny_recipe_and_writes_a_contact_sheet() {
+        let dir = std::env::temp_dir().join(format!("xtask-render-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let recipe = dir.join("recipe.toml");
+        std::fs::write(&recipe, pmslam::sim::recipe::EXAMPLE_TINY).unwrap();
+        let sheet = dir.join("sheet.png");
+        let line = format!(
+            "{} --cache {} --contact-sheet {} --frames 0,2 --columns 2 --shrink 2",
+            dir.display(),
+            dir.join("cache").display(),
+            sheet.display()
+        );
+        run(&args(&line)).unwrap();
+        // Two 64x64 frames shrunk to 32x32, side by side, with 4-pixel gaps.
+        let img = image::open(&sheet).unwrap();
+        assert_eq!((img.width(), img.height()), (4 + 2 * (32 + 4), 4 + 32 + 4));
+        // A frame index past the end is an error, not a panic.
+        let bad = format!(
+            "{} --cache {} --contact-sheet {} --frames 7",
+            dir.display(),
+            dir.join("cache").display(),
+            sheet.display()
+        );
+        assert!(run(&args(&bad)).unwrap_err().to_string().contains("contact sheet"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn rejects_bad_command_lines() {
         for (line, needle) in [
             ("", "no recipe given"),

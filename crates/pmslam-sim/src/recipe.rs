@@ -332,6 +332,7 @@ impl Recipe {
         at_most("craters.count", c.count, 1_000_000)?;
 
         let b = &self.boulders;
+        at_most("boulders.count", b.count, 1_000_000)?;
         positive("boulders.min_radius_m", b.min_radius_m)?;
         positive("boulders.max_radius_m", b.max_radius_m)?;
         ordered("boulders.min_radius_m", b.min_radius_m, "boulders.max_radius_m", b.max_radius_m)?;
