@@ -388,15 +388,14 @@ fn read_tum(path: &Path, expected: usize) -> Result<Vec<TumPose>, DatasetError> 
             position_m: [v[1], v[2], v[3]],
             orientation_xyzw: [v[4], v[5], v[6], v[7]],
         };
-        if let Some(prev) = poses.last() {
-            if !(pose.timestamp_s > prev.timestamp_s) {
-                return Err(DatasetError::NonMonotonic {
-                    path: path.to_path_buf(),
-                    line,
-                    previous: prev.timestamp_s,
-                    found: pose.timestamp_s,
-                });
-            }
+        // Timestamps are finite (parse_fields), so `<=` is the whole "does not increase".
+        if let Some(prev) = poses.last().filter(|prev| pose.timestamp_s <= prev.timestamp_s) {
+            return Err(DatasetError::NonMonotonic {
+                path: path.to_path_buf(),
+                line,
+                previous: prev.timestamp_s,
+                found: pose.timestamp_s,
+            });
         }
         poses.push(pose);
     }
