@@ -130,7 +130,7 @@ pub struct Scene {
 
 impl Scene {
     /// Validates the recipe and builds everything (the terrain takes most of the time: about
-    /// a second for the 24 m, 1 cm circle terrain).
+    /// a second of one core for the 26 m, 1.5 cm circle terrain).
     pub fn build(recipe: Recipe) -> Result<Self, Error> {
         Self::build_inner(recipe, None)
     }

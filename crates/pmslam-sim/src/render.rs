@@ -296,7 +296,7 @@ fn normalise(a: [f32; 3]) -> [f32; 3] {
 ///
 /// `o` and `d` are in grid coordinates: x and y in cells from sample 0 (d per metre of ray),
 /// z in metres. The march walks the max-height pyramid: a block whose maximum lies below the
-/// ray's lowest point inside it is skipped whole; at the finest level, half-cell steps bracket
+/// ray's lowest point inside it is skipped whole; at the finest level, one-cell steps bracket
 /// the crossing and secant steps refine it.
 pub(crate) fn trace(terrain: &Terrain, o: [f32; 3], d: [f32; 3], t_min: f32) -> Option<f32> {
     if t_min > 0.0 {

@@ -182,19 +182,12 @@ impl Terrain {
         let n = (t.size_m / t.cell_m).round() as usize + 1;
         let cell = t.size_m / (n - 1) as f64;
         let origin = -t.size_m / 2.0;
-        let coord = |i: usize| origin + i as f64 * cell;
 
         // Fractal ground, rescaled to exactly `roughness_m` RMS about a zero mean.
         let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_GROUND);
         let ground =
             Fbm::new(&mut rng, t.largest_scale_m, SMALLEST_OCTAVE_CELLS * cell, t.hurst, t.size_m);
-        let mut heights = vec![0.0f32; n * n];
-        heights.par_chunks_mut(n).enumerate().for_each(|(j, row)| {
-            let y = coord(j);
-            for (i, h) in row.iter_mut().enumerate() {
-                *h = ground.at(coord(i), y);
-            }
-        });
+        let mut heights = ground.fill_grid(n, origin, cell);
         let (mean, rms) = mean_rms(&heights, n);
         let scale = if rms > 0.0 { (t.roughness_m / rms) as f32 } else { 0.0 };
         let mean = mean as f32;
@@ -209,13 +202,7 @@ impl Terrain {
             ALBEDO_HURST,
             t.size_m,
         );
-        let mut albedo = vec![0.0f32; n * n];
-        albedo.par_chunks_mut(n).enumerate().for_each(|(j, row)| {
-            let y = coord(j);
-            for (i, a) in row.iter_mut().enumerate() {
-                *a = speckle.at(coord(i), y);
-            }
-        });
+        let mut albedo = speckle.fill_grid(n, origin, cell);
         let (amean, arms) = mean_rms(&albedo, n);
         let (amean, arms) = (amean as f32, arms.max(1e-12) as f32);
         let base = t.albedo as f32;
