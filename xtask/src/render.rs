@@ -5,11 +5,9 @@
 //! Options: `--cache DIR` (cache root; default `$CARGO_TARGET_DIR`, else `<repo>/target`),
 //! `--force` (render again), `--contact-sheet PNG` (also tile some frames, shrunk, into a PNG),
 //! `--frames I,J,...` (the sheet's frames; default six spread over the path), `--columns N`,
-//! `--shrink N` (integer downscale factor of the sheet, default 2).
-// Until `main.rs` dispatches the `render` subcommand to `run`, only the tests call it.
-#![cfg_attr(not(test), allow(dead_code))]
-
-use std::path::{Path, PathBuf};
+//! `--shrink N` (integer downscale factor of the sheet, default 2), `--verify` (decode every
+//! frame through the loader and report the time).
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
@@ -18,7 +16,7 @@ use pmslam::dataset::Dataset;
 use pmslam::sim::dataset::{contact_sheet, ensure_rendered_with_progress, save_png};
 
 const USAGE: &str = "usage: cargo xtask render RECIPE_OR_DIR [--cache DIR] [--force] \
-[--contact-sheet PNG] [--frames I,J,...] [--columns N] [--shrink N]";
+[--contact-sheet PNG] [--frames I,J,...] [--columns N] [--shrink N] [--verify]";
 
 /// Frames of the default contact sheet, as fractions of the path.
 const SHEET_FRACTIONS: [f64; 6] = [0.0, 1.0 / 6.0, 2.0 / 6.0, 3.0 / 6.0, 4.0 / 6.0, 5.0 / 6.0];
@@ -33,6 +31,7 @@ struct Args {
     frames: Option<Vec<usize>>,
     columns: usize,
     shrink: u32,
+    verify: bool,
 }
 
 fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> anyhow::Result<&'a str> {
@@ -49,12 +48,14 @@ fn parse(args: &[String]) -> anyhow::Result<Args> {
         frames: None,
         columns: 3,
         shrink: 2,
+        verify: false,
     };
     let mut it = args.iter();
     while let Some(arg) = it.next() {
         match arg.as_str() {
             "--cache" => parsed.cache = Some(value(&mut it, arg)?.into()),
             "--force" => parsed.force = true,
+            "--verify" => parsed.verify = true,
             "--contact-sheet" => parsed.sheet = Some(value(&mut it, arg)?.into()),
             "--frames" => {
                 let list = value(&mut it, arg)?;
@@ -90,23 +91,11 @@ fn parse(args: &[String]) -> anyhow::Result<Args> {
     Ok(parsed)
 }
 
-/// The repository root: xtask lives in `<root>/xtask`.
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."))
-}
-
 /// Renders (or finds) the dataset and optionally writes a contact sheet.
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     let args = parse(args)?;
-    let root = repo_root();
-    let recipe = if args.recipe.is_absolute() || args.recipe.exists() {
-        args.recipe.clone()
-    } else {
-        root.join(&args.recipe)
-    };
+    let root = crate::repo_root();
+    let recipe = crate::resolve(&args.recipe.to_string_lossy());
     let cache = args
         .cache
         .clone()
@@ -132,6 +121,20 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     // Read it back through the facade's loader: the dataset must open cleanly.
     let dataset = Dataset::open(&dir).with_context(|| format!("opening {}", dir.display()))?;
     println!("{} ({} frames, {:.2} s)", dir.display(), dataset.len(), elapsed);
+
+    if args.verify {
+        let start = Instant::now();
+        for frame in dataset.frames() {
+            frame?;
+        }
+        let s = start.elapsed().as_secs_f64();
+        println!(
+            "decoded {} frames in {:.2} s ({:.1} ms a frame)",
+            dataset.len(),
+            s,
+            1e3 * s / dataset.len().max(1) as f64
+        );
+    }
 
     if let Some(sheet_path) = &args.sheet {
         let frames = args.frames.clone().unwrap_or_else(|| {
