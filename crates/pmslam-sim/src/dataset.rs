@@ -7,6 +7,7 @@ use std::io::{BufWriter, Write as _};
 use std::path::{Path, PathBuf};
 
 use image::GrayImage;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::recipe::{CameraSection, Recipe};
@@ -148,21 +149,14 @@ pub fn write_dataset(scene: &Scene, dir: &Path, progress: &(dyn Fn() + Sync)) ->
     let recipe = scene.recipe();
     let frames_dir = dir.join(FRAMES_DIR);
     fs::create_dir_all(&frames_dir).map_err(io(&frames_dir))?;
-    // One frame at a time (its columns in parallel: frames rendered side by side would fight
-    // over the cache), each frame's PNG written while the next one renders.
-    let save = |(i, frame): (usize, GrayImage)| -> Result<(), Error> {
+    // Frames side by side, each rendered and written by one thread: no synchronisation per
+    // frame, so a busy machine's descheduled thread does not stall the others.
+    (0..scene.frame_count()).into_par_iter().try_for_each(|i| {
+        let frame = scene.render_frame_serial(i)?;
         save_png(&frame, &frames_dir.join(frame_file_name(i)))?;
         progress();
-        Ok(())
-    };
-    let mut pending: Option<(usize, GrayImage)> = None;
-    for i in 0..scene.frame_count() {
-        let (saved, rendered) =
-            rayon::join(|| pending.take().map(save).transpose(), || scene.render_frame(i));
-        saved?;
-        pending = Some((i, rendered?));
-    }
-    pending.map(save).transpose()?;
+        Ok::<(), Error>(())
+    })?;
 
     let paths = scene.paths();
     let mut odometry = String::from(

@@ -46,7 +46,7 @@ pub use render::{Renderer, RoverPose};
 pub use terrain::{Boulder, Crater, Terrain};
 
 /// Bumped whenever the renderer's output for a recipe changes; part of the cache key.
-pub const RENDERER_VERSION: u32 = 1;
+pub const RENDERER_VERSION: u32 = 2;
 
 /// Everything that can go wrong in `pmslam-sim`.
 #[derive(Debug, thiserror::Error)]
@@ -188,9 +188,15 @@ impl Scene {
         Ok(RoverPose { pose, z_m: self.terrain.rover_ground_z(pose.x_m, pose.y_m) })
     }
 
-    /// Renders frame `index` from its true pose.
+    /// Renders frame `index` from its true pose (its columns in parallel).
     pub fn render_frame(&self, index: usize) -> Result<GrayImage, Error> {
         let rover = self.true_pose(index)?;
         Ok(self.renderer.render(&self.terrain, &rover, index as u64))
+    }
+
+    /// [`Scene::render_frame`] on the calling thread only; the same bytes.
+    pub fn render_frame_serial(&self, index: usize) -> Result<GrayImage, Error> {
+        let rover = self.true_pose(index)?;
+        Ok(self.renderer.render_serial(&self.terrain, &rover, index as u64))
     }
 }

@@ -195,6 +195,27 @@ impl Renderer {
     /// did: each ray starts its march a margin short of the hit below it. A start that lands
     /// under the surface (it never should) falls back to the full march.
     pub fn render(&self, terrain: &Terrain, rover: &RoverPose, frame_index: u64) -> GrayImage {
+        self.render_with(terrain, rover, frame_index, true)
+    }
+
+    /// [`Renderer::render`] on the calling thread only (the same bytes): for rendering many
+    /// frames side by side, one per thread, without a synchronisation point per frame.
+    pub fn render_serial(
+        &self,
+        terrain: &Terrain,
+        rover: &RoverPose,
+        frame_index: u64,
+    ) -> GrayImage {
+        self.render_with(terrain, rover, frame_index, false)
+    }
+
+    fn render_with(
+        &self,
+        terrain: &Terrain,
+        rover: &RoverPose,
+        frame_index: u64,
+        parallel: bool,
+    ) -> GrayImage {
         let [w, h] = self.camera.image_size_px();
         let (w, h) = (w as usize, h as usize);
         let o = self.camera_origin(rover);
@@ -206,45 +227,47 @@ impl Renderer {
         let noise = Normal::new(0.0f32, self.settings.noise_sigma as f32)
             .ok()
             .filter(|_| self.settings.noise_sigma > 0.0);
-        let columns: Vec<Vec<u8>> = (0..w)
-            .into_par_iter()
-            .map(|u| {
-                let mut rng = noise.map(|_| {
-                    Pcg64::new(
-                        u128::from(self.seed) ^ STREAM_NOISE,
-                        (u128::from(frame_index) << 32) | u as u128,
-                    )
-                });
-                let mut column = vec![SKY_LEVEL; h];
-                // Horizontal distance (grid cells) of the last hit below, or 0.
-                let mut reach_below = 0.0f32;
-                for v in (0..h).rev() {
-                    let d = self.rays_in_rover[v * w + u];
-                    let dw = [c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]];
-                    let dg = [dw[0] * inv_cell, dw[1] * inv_cell, dw[2]];
-                    let horizontal = (dg[0] * dg[0] + dg[1] * dg[1]).sqrt();
-                    let hit = trace(terrain, og, dg, coherent_start(reach_below, horizontal));
-                    let mut level = match hit {
-                        Some(t) => {
-                            reach_below = t * horizontal;
-                            let radiance =
-                                self.shade(terrain, [og[0] + t * dg[0], og[1] + t * dg[1]], dw);
-                            self.tone.map(self.gain * radiance)
-                        }
-                        None => {
-                            reach_below = 0.0;
-                            f32::from(SKY_LEVEL)
-                        }
-                    };
-                    if let (Some(rng), Some(dist)) = (rng.as_mut(), noise.as_ref()) {
-                        level += dist.sample(rng);
+        let render_column = |u: usize| {
+            let mut rng = noise.map(|_| {
+                Pcg64::new(
+                    u128::from(self.seed) ^ STREAM_NOISE,
+                    (u128::from(frame_index) << 32) | u as u128,
+                )
+            });
+            let mut column = vec![SKY_LEVEL; h];
+            // Horizontal distance (grid cells) of the last hit below, or 0.
+            let mut reach_below = 0.0f32;
+            for v in (0..h).rev() {
+                let d = self.rays_in_rover[v * w + u];
+                let dw = [c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]];
+                let dg = [dw[0] * inv_cell, dw[1] * inv_cell, dw[2]];
+                let horizontal = (dg[0] * dg[0] + dg[1] * dg[1]).sqrt();
+                let hit = trace(terrain, og, dg, coherent_start(reach_below, horizontal));
+                let mut level = match hit {
+                    Some(t) => {
+                        reach_below = t * horizontal;
+                        let radiance =
+                            self.shade(terrain, [og[0] + t * dg[0], og[1] + t * dg[1]], dw);
+                        self.tone.map(self.gain * radiance)
                     }
-                    // Clamped to [0, 255] first, so truncating x + 0.5 rounds.
-                    column[v] = (level.clamp(0.0, 255.0) + 0.5) as u8;
+                    None => {
+                        reach_below = 0.0;
+                        f32::from(SKY_LEVEL)
+                    }
+                };
+                if let (Some(rng), Some(dist)) = (rng.as_mut(), noise.as_ref()) {
+                    level += dist.sample(rng);
                 }
-                column
-            })
-            .collect();
+                // Clamped to [0, 255] first, so truncating x + 0.5 rounds.
+                column[v] = (level.clamp(0.0, 255.0) + 0.5) as u8;
+            }
+            column
+        };
+        let columns: Vec<Vec<u8>> = if parallel {
+            (0..w).into_par_iter().map(render_column).collect()
+        } else {
+            (0..w).map(render_column).collect()
+        };
         let mut buf = vec![0u8; w * h];
         for (u, column) in columns.iter().enumerate() {
             for (v, &p) in column.iter().enumerate() {

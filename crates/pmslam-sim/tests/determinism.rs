@@ -43,3 +43,15 @@ fn a_different_seed_gives_a_different_frame() {
     let b = fnv1a64(Scene::build(r).unwrap().render_frame(0).unwrap().as_raw());
     assert_ne!(a, b);
 }
+
+#[test]
+fn serial_and_parallel_rendering_give_identical_bytes() {
+    let scene = Scene::build(recipe()).unwrap();
+    for i in 0..scene.frame_count() {
+        assert_eq!(
+            scene.render_frame(i).unwrap(),
+            scene.render_frame_serial(i).unwrap(),
+            "frame {i}"
+        );
+    }
+}
