@@ -1,6 +1,8 @@
 //! SURF speed on the peers' timing image (`../shared/peers/vision/images/gravel.png`,
 //! 512x512): detection, description, detect+describe, and matching, each on a one-thread and
 //! a two-thread rayon pool. Falls back to a synthetic texture when the image is absent.
+// Test and bench code: a panic (unwrap) is how a failure is reported.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::PathBuf;
 
@@ -17,7 +19,8 @@ fn gravel() -> GrayImage {
             eprintln!("{e}; using a synthetic 512x512 texture");
             GrayImage::from_fn(512, 512, |x, y| {
                 let (x, y) = (x as f32, y as f32);
-                image::Luma([(128.0 + 60.0 * (x * 0.31).sin() * (y * 0.23).cos()
+                image::Luma([(128.0
+                    + 60.0 * (x * 0.31).sin() * (y * 0.23).cos()
                     + 40.0 * (x * 0.07 + y * 0.11).sin()) as u8])
             })
         }

@@ -49,7 +49,11 @@ impl TrackerParams {
         if let Some(m) = self.max_motion_px
             && !(m.is_finite() && m > 0.0)
         {
-            return Err(FeatureError::invalid("tracker.max_motion_px", m, "must be finite and > 0"));
+            return Err(FeatureError::invalid(
+                "tracker.max_motion_px",
+                m,
+                "must be finite and > 0",
+            ));
         }
         Ok(())
     }
@@ -82,7 +86,12 @@ impl DescriptorTracker {
     /// When a parameter is out of range.
     pub fn new(params: TrackerParams) -> Result<Self, FeatureError> {
         params.validate()?;
-        Ok(Self { matcher: Matcher::new(params.matcher.clone())?, params, tracks: Vec::new(), next_id: 0 })
+        Ok(Self {
+            matcher: Matcher::new(params.matcher.clone())?,
+            params,
+            tracks: Vec::new(),
+            next_id: 0,
+        })
     }
 
     /// The parameters.
@@ -153,7 +162,13 @@ impl DescriptorTracker {
             if !used {
                 let id = TrackId(self.next_id);
                 self.next_id += 1;
-                self.tracks.push(Track { id, descriptor: descriptors[i], pixel: pixels[i], age: 1, missed: 0 });
+                self.tracks.push(Track {
+                    id,
+                    descriptor: descriptors[i],
+                    pixel: pixels[i],
+                    age: 1,
+                    missed: 0,
+                });
                 if self.params.confirm_after <= 1 {
                     out.push(TrackedFeature { id, pixel: pixels[i], quality: 1.0, age: 1 });
                 }
@@ -218,7 +233,11 @@ mod tests {
 
     #[test]
     fn the_motion_gate_rejects_a_jump() {
-        let params = TrackerParams { confirm_after: 1, max_motion_px: Some(5.0), ..TrackerParams::default() };
+        let params = TrackerParams {
+            confirm_after: 1,
+            max_motion_px: Some(5.0),
+            ..TrackerParams::default()
+        };
         let mut t = DescriptorTracker::new(params).unwrap();
         t.step(&[[0.0, 0.0]], &[desc(0)]);
         let out = t.step(&[[50.0, 0.0]], &[desc(0)]);

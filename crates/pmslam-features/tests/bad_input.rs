@@ -1,4 +1,6 @@
 //! Frames that carry no features must give none, and nothing may panic.
+// Test and bench code: a panic (unwrap) is how a failure is reported.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use image::{GrayImage, Luma};
 use pmslam_features::surf::{HessianParams, Surf, SurfParams};
@@ -35,7 +37,9 @@ fn empty_tiny_and_constant_frames_give_no_points() {
 #[test]
 fn a_stage_on_bad_frames_reports_nothing() {
     let mut stage = SurfStage::new(SurfParams::default(), TrackerParams::default()).unwrap();
-    for img in [GrayImage::new(0, 0), GrayImage::new(5, 5), GrayImage::from_pixel(64, 64, Luma([9]))] {
+    for img in
+        [GrayImage::new(0, 0), GrayImage::new(5, 5), GrayImage::from_pixel(64, 64, Luma([9]))]
+    {
         assert!(stage.step(&img).is_empty());
         assert!(stage.last_detections().is_empty());
     }
@@ -43,12 +47,28 @@ fn a_stage_on_bad_frames_reports_nothing() {
 
 #[test]
 fn invalid_parameters_are_refused() {
-    let bad = |hessian: HessianParams| Surf::new(SurfParams { hessian, ..Default::default() }).unwrap_err().to_string();
-    assert!(bad(HessianParams { octaves: 0, ..Default::default() }).starts_with("invalid parameter hessian.octaves = 0"));
-    assert!(bad(HessianParams { threshold: f32::NAN, ..Default::default() }).contains("hessian.threshold"));
-    assert!(bad(HessianParams { max_points: Some(0), ..Default::default() }).contains("hessian.max_points"));
-    assert!(bad(HessianParams { initial_step: 0, ..Default::default() }).contains("hessian.initial_step"));
-    assert!(bad(HessianParams { max_offset: 0.0, ..Default::default() }).contains("hessian.max_offset"));
+    let bad = |hessian: HessianParams| {
+        Surf::new(SurfParams { hessian, ..Default::default() }).unwrap_err().to_string()
+    };
+    assert!(
+        bad(HessianParams { octaves: 0, ..Default::default() })
+            .starts_with("invalid parameter hessian.octaves = 0")
+    );
+    assert!(
+        bad(HessianParams { threshold: f32::NAN, ..Default::default() })
+            .contains("hessian.threshold")
+    );
+    assert!(
+        bad(HessianParams { max_points: Some(0), ..Default::default() })
+            .contains("hessian.max_points")
+    );
+    assert!(
+        bad(HessianParams { initial_step: 0, ..Default::default() })
+            .contains("hessian.initial_step")
+    );
+    assert!(
+        bad(HessianParams { max_offset: 0.0, ..Default::default() }).contains("hessian.max_offset")
+    );
 }
 
 proptest! {

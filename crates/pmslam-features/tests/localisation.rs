@@ -1,6 +1,8 @@
 //! Localisation on synthetic Gaussian blobs with known centres and scales (the issue's
 //! acceptance test; the peers measured mahotas the same way in
 //! `../shared/peers/vision/check_mahotas_subpixel.py`).
+// Test and bench code: a panic (unwrap) is how a failure is reported.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use image::{GrayImage, Luma};
 use pmslam_features::surf::{Keypoint, Surf, SurfParams};
@@ -49,7 +51,9 @@ fn box_filter_peak_scale(sigma: f64) -> f64 {
         (across * gauss_integral(lobe - 0.5, sigma) / (side * side)).abs()
     };
     // Golden-section search for the maximum on a bracket found by a coarse scan.
-    let best = (0..2000).map(|k| 6.0 + 0.25 * f64::from(k)).max_by(|a, b| response(*a).total_cmp(&response(*b)));
+    let best = (0..2000)
+        .map(|k| 6.0 + 0.25 * f64::from(k))
+        .max_by(|a, b| response(*a).total_cmp(&response(*b)));
     let (mut lo, mut hi) = (best.unwrap() - 0.5, best.unwrap() + 0.5);
     let g = (5.0f64.sqrt() - 1.0) / 2.0;
     for _ in 0..60 {
@@ -102,12 +106,20 @@ fn blob_centres_and_scales_are_recovered() {
         ratios.push(f64::from(kp.scale) / sigma);
         println!(
             "blob ({x0:7.2}, {y0:7.2}) sigma {sigma:5.2} -> ({:8.3}, {:8.3}) scale {:6.3} (box peak {expected:6.3}, scale/sigma {:.3}) octave {} | err {ex:+.3} {ey:+.3} scale {:+.1} %",
-            kp.x, kp.y, kp.scale, f64::from(kp.scale) / sigma, kp.octave, es * 100.0
+            kp.x,
+            kp.y,
+            kp.scale,
+            f64::from(kp.scale) / sigma,
+            kp.octave,
+            es * 100.0
         );
         worst_pos = worst_pos.max(ex.abs()).max(ey.abs());
         worst_scale = worst_scale.max(es.abs());
     }
-    println!("worst |position error| {worst_pos:.3} px, worst |scale error| {:.1} %", worst_scale * 100.0);
+    println!(
+        "worst |position error| {worst_pos:.3} px, worst |scale error| {:.1} %",
+        worst_scale * 100.0
+    );
     // Scale covariance: scale / sigma is one constant for every blob size, within 5 %
     // (the box-filter geometry alone gives 0.68-0.72, the closed form's "box peak").
     let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;

@@ -2,6 +2,8 @@
 //! (`../shared/peers/vision/repeatability.py`: strongest 1000 per image, common area with a
 //! 10 px margin, one-to-one pairs closest first within 2.5 px, divided by min(n_a, n_b)).
 //! Skipped with a note when the peers' folder is absent.
+// Test and bench code: a panic (unwrap) is how a failure is reported.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
 
@@ -24,8 +26,10 @@ fn read_homography(path: &Path) -> [[f64; 3]; 3] {
 }
 
 fn invert(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let c = |r: usize, k: usize| m[(r + 1) % 3][(k + 1) % 3] * m[(r + 2) % 3][(k + 2) % 3]
-        - m[(r + 1) % 3][(k + 2) % 3] * m[(r + 2) % 3][(k + 1) % 3];
+    let c = |r: usize, k: usize| {
+        m[(r + 1) % 3][(k + 1) % 3] * m[(r + 2) % 3][(k + 2) % 3]
+            - m[(r + 1) % 3][(k + 2) % 3] * m[(r + 2) % 3][(k + 1) % 3]
+    };
     let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
     let mut out = [[0.0; 3]; 3];
     for (r, row) in out.iter_mut().enumerate() {
@@ -38,11 +42,17 @@ fn invert(m: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
 
 fn project(h: &[[f64; 3]; 3], p: [f64; 2]) -> [f64; 2] {
     let w = h[2][0] * p[0] + h[2][1] * p[1] + h[2][2];
-    [(h[0][0] * p[0] + h[0][1] * p[1] + h[0][2]) / w, (h[1][0] * p[0] + h[1][1] * p[1] + h[1][2]) / w]
+    [
+        (h[0][0] * p[0] + h[0][1] * p[1] + h[0][2]) / w,
+        (h[1][0] * p[0] + h[1][1] * p[1] + h[1][2]) / w,
+    ]
 }
 
 fn inside(p: [f64; 2], w: f64, h: f64) -> bool {
-    p[0] >= MARGIN_PX && p[0] <= w - 1.0 - MARGIN_PX && p[1] >= MARGIN_PX && p[1] <= h - 1.0 - MARGIN_PX
+    p[0] >= MARGIN_PX
+        && p[0] <= w - 1.0 - MARGIN_PX
+        && p[1] >= MARGIN_PX
+        && p[1] <= h - 1.0 - MARGIN_PX
 }
 
 /// One-to-one repeatability of the strongest `TOPK` points of A and B under `h` (A -> B).
@@ -51,9 +61,16 @@ fn rep_1to1(a: &[Keypoint], b: &[Keypoint], h: &[[f64; 3]; 3], size: (f64, f64))
     let hinv = invert(h);
     let pa: Vec<[f64; 2]> = a.iter().take(TOPK).map(|k| [f64::from(k.x), f64::from(k.y)]).collect();
     let pb: Vec<[f64; 2]> = b.iter().take(TOPK).map(|k| [f64::from(k.x), f64::from(k.y)]).collect();
-    let ka: Vec<[f64; 2]> =
-        pa.iter().filter(|p| inside(**p, w, hh) && inside(project(h, **p), w, hh)).map(|p| project(h, *p)).collect();
-    let kb: Vec<[f64; 2]> = pb.iter().filter(|q| inside(**q, w, hh) && inside(project(&hinv, **q), w, hh)).copied().collect();
+    let ka: Vec<[f64; 2]> = pa
+        .iter()
+        .filter(|p| inside(**p, w, hh) && inside(project(h, **p), w, hh))
+        .map(|p| project(h, *p))
+        .collect();
+    let kb: Vec<[f64; 2]> = pb
+        .iter()
+        .filter(|q| inside(**q, w, hh) && inside(project(&hinv, **q), w, hh))
+        .copied()
+        .collect();
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for (i, p) in ka.iter().enumerate() {
         for (j, q) in kb.iter().enumerate() {

@@ -126,12 +126,19 @@ impl SurfDescriptor {
 
     /// Assigns each keypoint's orientation (unless upright) and returns its descriptor, in the
     /// same order.
-    pub fn describe(&self, integral: &IntegralImage, keypoints: &mut [Keypoint]) -> Vec<Descriptor> {
+    pub fn describe(
+        &self,
+        integral: &IntegralImage,
+        keypoints: &mut [Keypoint],
+    ) -> Vec<Descriptor> {
         if integral.width() == 0 || integral.height() == 0 {
             // Nothing to sample: every descriptor is the all-zero vector.
             return keypoints
                 .iter()
-                .map(|kp| Descriptor { values: [0.0; DESCRIPTOR_LEN], laplacian_positive: kp.laplacian_positive })
+                .map(|kp| Descriptor {
+                    values: [0.0; DESCRIPTOR_LEN],
+                    laplacian_positive: kp.laplacian_positive,
+                })
                 .collect();
         }
         keypoints
@@ -179,10 +186,12 @@ impl SurfDescriptor {
         let step = kp.scale / ORIENTATION_SUBSTEPS as f32;
         // Lattice of integral values at (x + k step, y + l step), k, l in -R..=R; nodes of one
         // column share their horizontal interpolation, nodes of one row the vertical one.
-        let cols: [(usize, f32); N] =
-            std::array::from_fn(|k| Corner::axis(kp.x + (k as f32 - R as f32) * step, integral.width()));
-        let rows: [(usize, f32); N] =
-            std::array::from_fn(|l| Corner::axis(kp.y + (l as f32 - R as f32) * step, integral.height()));
+        let cols: [(usize, f32); N] = std::array::from_fn(|k| {
+            Corner::axis(kp.x + (k as f32 - R as f32) * step, integral.width())
+        });
+        let rows: [(usize, f32); N] = std::array::from_fn(|l| {
+            Corner::axis(kp.y + (l as f32 - R as f32) * step, integral.height())
+        });
         let mut lattice = [[Corner::default(); N]; N];
         for (row, &(iv, fv)) in lattice.iter_mut().zip(&rows) {
             for (c, &(iu, fu)) in row.iter_mut().zip(&cols) {
@@ -243,24 +252,47 @@ impl SurfDescriptor {
         let s = kp.scale;
         let (sin, cos) = angle.sin_cos();
         let half = s / 2.0;
+        let (w, h) = (integral.width(), integral.height());
         let mut cell = [[0.0f32; CELLS]; CELLS];
-        for (b, row) in cell.iter_mut().enumerate() {
-            let ov = (b as f32 - SAMPLES as f32 / 2.0) * s;
-            for (a, c) in row.iter_mut().enumerate() {
-                let ou = (a as f32 - SAMPLES as f32 / 2.0) * s;
-                let cx = kp.x + cos * ou - sin * ov;
-                let cy = kp.y + sin * ou + cos * ov;
-                *c = if self.params.exact_sampling { Corner::combine(&[
-                    (Corner::at(integral, cx + half, cy + half), 1),
-                    (Corner::at(integral, cx - half, cy + half), -1),
-                    (Corner::at(integral, cx + half, cy - half), -1),
-                    (Corner::at(integral, cx - half, cy - half), 1),
-                ]) } else {
-                    let wi = (s.round() as isize).max(1);
-                    let x0 = (cx + 0.5 - wi as f32 / 2.0).round() as isize;
-                    let y0 = (cy + 0.5 - wi as f32 / 2.0).round() as isize;
-                    integral.box_sum(x0, y0, x0 + wi, y0 + wi) as f32
-                };
+        if self.params.exact_sampling {
+            for (b, row) in cell.iter_mut().enumerate() {
+                let ov = (b as f32 - SAMPLES as f32 / 2.0) * s;
+                // Structure of arrays so the position arithmetic vectorises; the four box
+                // corners of a cell share two column and two row interpolations.
+                let mut cols = [[(0usize, 0.0f32); 2]; CELLS];
+                let mut rows = [[(0usize, 0.0f32); 2]; CELLS];
+                for (a, (cc, rr)) in cols.iter_mut().zip(rows.iter_mut()).enumerate() {
+                    let ou = (a as f32 - SAMPLES as f32 / 2.0) * s;
+                    let cx = kp.x + cos * ou - sin * ov;
+                    let cy = kp.y + sin * ou + cos * ov;
+                    *cc = [Corner::axis(cx - half, w), Corner::axis(cx + half, w)];
+                    *rr = [Corner::axis(cy - half, h), Corner::axis(cy + half, h)];
+                }
+                for ((c, cc), rr) in row.iter_mut().zip(&cols).zip(&rows) {
+                    let at = |x: (usize, f32), y: (usize, f32)| {
+                        Corner::from_cell(integral, x.0, x.1, y.0, y.1)
+                    };
+                    *c = Corner::combine(&[
+                        (at(cc[1], rr[1]), 1),
+                        (at(cc[0], rr[1]), -1),
+                        (at(cc[1], rr[0]), -1),
+                        (at(cc[0], rr[0]), 1),
+                    ]);
+                }
+            }
+        } else {
+            // Bay et al.: whole-pixel cells of side round(s) at rounded positions.
+            let side = (s.round() as isize).max(1);
+            for (b, row) in cell.iter_mut().enumerate() {
+                let ov = (b as f32 - SAMPLES as f32 / 2.0) * s;
+                for (a, c) in row.iter_mut().enumerate() {
+                    let ou = (a as f32 - SAMPLES as f32 / 2.0) * s;
+                    let cx = kp.x + cos * ou - sin * ov;
+                    let cy = kp.y + sin * ou + cos * ov;
+                    let x0 = (cx + 0.5 - side as f32 / 2.0).round() as isize;
+                    let y0 = (cy + 0.5 - side as f32 / 2.0).round() as isize;
+                    *c = integral.box_sum(x0, y0, x0 + side, y0 + side) as f32;
+                }
             }
         }
         let mut sums = [[0.0f32; 4]; SUBREGIONS * SUBREGIONS];
@@ -272,8 +304,8 @@ impl SurfDescriptor {
                 // Wavelets in the keypoint's frame: right minus left, lower minus upper.
                 let rx = wgt * (c01 + c11 - c00 - c10);
                 let ry = wgt * (c10 + c11 - c00 - c01);
-                let sub = &mut sums
-                    [(v / SAMPLES_PER_SUBREGION) * SUBREGIONS + u / SAMPLES_PER_SUBREGION];
+                let sub =
+                    &mut sums[(v / SAMPLES_PER_SUBREGION) * SUBREGIONS + u / SAMPLES_PER_SUBREGION];
                 sub[0] += rx;
                 sub[1] += rx.abs();
                 sub[2] += ry;
@@ -310,23 +342,16 @@ struct Corner {
 }
 
 impl Corner {
-    /// Bilinear interpolation is exact for the piecewise-constant image. `(ex, ey)` is a
-    /// pixel-edge position in pixel-centre coordinates (the edge left of column `k` is at
-    /// `k - 0.5`), clamped to the image, so area outside counts as 0. The table must be at
-    /// least 1x1 (callers check).
-    #[inline]
-    fn at(integral: &IntegralImage, ex: f32, ey: f32) -> Self {
-        let (iu, fu) = Self::axis(ex, integral.width());
-        let (iv, fv) = Self::axis(ey, integral.height());
-        Self::from_cell(integral, iu, fu, iv, fv)
-    }
-
-    /// Table cell index and fraction along one axis of length `n >= 1` for edge position `e`.
+    /// Table cell index and fraction along one axis of length `n >= 1` for the pixel-edge
+    /// position `e` (pixel-centre coordinates: the edge left of column `k` is at `k - 0.5`),
+    /// clamped to the image so area outside counts as 0. Bilinear interpolation of the table
+    /// is exact for the piecewise-constant image.
     #[inline]
     fn axis(e: f32, n: usize) -> (usize, f32) {
         let u = (e + 0.5).clamp(0.0, n as f32);
-        // Truncation is floor here (u >= 0); NaN becomes 0.
-        let i = (u as usize).min(n - 1);
+        // Truncation is floor here (u >= 0); NaN becomes 0. Through i32, which is one
+        // instruction (a float to usize cast is several); frames are far below 2^31 px.
+        let i = (u as i32 as usize).min(n - 1);
         (i, u - i as f32)
     }
 
@@ -335,7 +360,9 @@ impl Corner {
         let stride = integral.stride();
         let d = integral.data();
         let k = iv * stride + iu;
-        let (a, b, c, e) = (d[k], d[k + 1], d[k + stride], d[k + stride + 1]);
+        // Two-element row slices: two bounds checks instead of four.
+        let (top, bot) = (&d[k..k + 2], &d[k + stride..k + stride + 2]);
+        let (a, b, c, e) = (top[0], top[1], bot[0], bot[1]);
         let db = b.wrapping_sub(a) as i32 as f32;
         let dc = c.wrapping_sub(a) as i32 as f32;
         let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;
@@ -403,7 +430,7 @@ fn fast_atan2(y: f32, x: f32) -> f32 {
     // Minimax polynomial for atan(t) / t in t^2, t in [0, 1] (max error ~1e-5 rad).
     let mut r = 0.999_977_26
         + t2 * (-0.332_623_47
-            + t2 * (0.193_543_46 + t2 * (-0.116_432_87 + t2 * (0.052_653_32 - t2 * 0.011_721_20))));
+            + t2 * (0.193_543_46 + t2 * (-0.116_432_87 + t2 * (0.052_653_32 - t2 * 0.011_721_2))));
     r *= t;
     if ay > ax {
         r = PI / 2.0 - r;
@@ -436,10 +463,8 @@ mod tests {
     fn dominant_direction_finds_the_cluster_across_the_wrap() {
         // Two samples at +-170 deg (the window wraps through 180) outweigh one at 0 deg.
         let deg = |d: f32| d.to_radians();
-        let mut s: Vec<(f32, f32, f32)> = [deg(170.0), deg(-170.0), 0.0]
-            .iter()
-            .map(|&a| (a, a.cos(), a.sin()))
-            .collect();
+        let mut s: Vec<(f32, f32, f32)> =
+            [deg(170.0), deg(-170.0), 0.0].iter().map(|&a| (a, a.cos(), a.sin())).collect();
         let a = dominant_direction(&mut s);
         assert!((a - PI).abs() < 1e-4, "{a}");
     }

@@ -97,7 +97,11 @@ impl HessianParams {
             return Err(FeatureError::invalid("hessian.max_points", 0, "must be >= 1 when set"));
         }
         if !(self.max_offset > 0.0 && self.max_offset <= 1.0) {
-            return Err(FeatureError::invalid("hessian.max_offset", self.max_offset, "must be in (0, 1]"));
+            return Err(FeatureError::invalid(
+                "hessian.max_offset",
+                self.max_offset,
+                "must be in (0, 1]",
+            ));
         }
         Ok(())
     }
@@ -271,14 +275,14 @@ impl FastHessian {
             .into_par_iter()
             .flat_map_iter(|j| {
                 let mut row_points = Vec::new();
-                for i in lo..=hi_x {
-                    for m in 1..=2 {
+                let ctx = Context { integral, step, side_step, octave, max_offset, rule };
+                for m in 1..=2 {
+                    for i in lo..=hi_x {
                         let v = views[m].at(i, j);
-                        if v <= threshold || !is_maximum(&views, m, i, j, v) {
-                            continue;
-                        }
-                        let ctx = Context { integral, step, side_step, octave, max_offset, rule };
-                        if let Some(p) = interpolate(&ctx, &views, m, i, j) {
+                        if v > threshold
+                            && is_maximum(&views, m, i, j, v)
+                            && let Some(p) = interpolate(&ctx, &views, m, i, j)
+                        {
                             row_points.push(p);
                         }
                     }
@@ -328,7 +332,13 @@ struct Context<'a> {
 /// Fits a 3-D quadratic to the 3x3x3 neighbourhood (Brown & Lowe 2002, as Bay et al. §3.3)
 /// and returns the refined point, or `None` when the fit is degenerate or the offset exceeds
 /// `max_offset` samples.
-fn interpolate(ctx: &Context<'_>, views: &[View<'_>; 4], m: usize, i: usize, j: usize) -> Option<Keypoint> {
+fn interpolate(
+    ctx: &Context<'_>,
+    views: &[View<'_>; 4],
+    m: usize,
+    i: usize,
+    j: usize,
+) -> Option<Keypoint> {
     let v = |l: usize, di: isize, dj: isize| -> f64 {
         f64::from(views[l].at((i as isize + di) as usize, (j as isize + dj) as usize))
     };
@@ -392,7 +402,8 @@ fn parabola_vertex(x: [f64; 3], y: [f64; 3]) -> Option<f64> {
     let d01 = (y[1] - y[0]) / (x[1] - x[0]);
     let d12 = (y[2] - y[1]) / (x[2] - x[1]);
     let curvature = (d12 - d01) / (x[2] - x[0]);
-    if !(curvature < 0.0) {
+    // Also rejects NaN.
+    if curvature.is_nan() || curvature >= 0.0 {
         return None;
     }
     // y' = d01 + curvature (2 t - x0 - x1) = 0.
@@ -407,8 +418,10 @@ fn trace(integral: &IntegralImage, side: usize, x: usize, y: usize) -> i64 {
     let o = (side / 2) as isize;
     let half_mid = (l - 1) / 2;
     let b = |x0, y0, x1, y1| i64::from(integral.box_sum(x0, y0, x1, y1));
-    let dxx = b(x - o, y - l + 1, x + o + 1, y + l) - 3 * b(x - half_mid, y - l + 1, x + half_mid + 1, y + l);
-    let dyy = b(x - l + 1, y - o, x + l, y + o + 1) - 3 * b(x - l + 1, y - half_mid, x + l, y + half_mid + 1);
+    let dxx = b(x - o, y - l + 1, x + o + 1, y + l)
+        - 3 * b(x - half_mid, y - l + 1, x + half_mid + 1, y + l);
+    let dyy = b(x - l + 1, y - o, x + l, y + o + 1)
+        - 3 * b(x - l + 1, y - half_mid, x + l, y + half_mid + 1);
     dxx + dyy
 }
 
@@ -450,13 +463,14 @@ fn fill_layer(layer: &mut Layer, integral: &IntegralImage) {
             let half_mid = (l - 1) / 2;
             // Box with rows [y + r0, y + r1) and columns [x + c0, x + c1), offsets relative
             // to the centre pixel; `add_box` accumulates weight * sum for every x of the row.
-            let boxes = |buf: &mut Vec<i32>, r0: isize, r1: isize, c0: isize, c1: isize, wgt: i32| {
-                let top = row_of((y as isize + r0) as usize);
-                let bot = row_of((y as isize + r1) as usize);
-                let a = (x_start as isize + c0) as usize;
-                let b = (x_start as isize + c1) as usize;
-                add_box(buf, top, bot, a, b, step, wgt);
-            };
+            let boxes =
+                |buf: &mut Vec<i32>, r0: isize, r1: isize, c0: isize, c1: isize, wgt: i32| {
+                    let top = row_of((y as isize + r0) as usize);
+                    let bot = row_of((y as isize + r1) as usize);
+                    let a = (x_start as isize + c0) as usize;
+                    let b = (x_start as isize + c1) as usize;
+                    add_box(buf, top, bot, a, b, step, wgt);
+                };
             let (l, o, hm) = (l as isize, o as isize, half_mid as isize);
             // Dxx: three lobes (+1, -2, +1) of l columns, 2l - 1 rows = whole - 3 * middle.
             boxes(&mut scratch.dxx, -l + 1, l, -o, o + 1, 1);
@@ -486,20 +500,53 @@ fn fill_layer(layer: &mut Layer, integral: &IntegralImage) {
 /// `top` and `bot`)`; wrapping `u32` arithmetic is exact for these box sizes (see
 /// [`IntegralImage`]) and the result fits `i32`.
 #[inline]
-fn add_box(buf: &mut [i32], top: &[u32], bot: &[u32], a: usize, b: usize, step: usize, weight: i32) {
+fn add_box(
+    buf: &mut [i32],
+    top: &[u32],
+    bot: &[u32],
+    a: usize,
+    b: usize,
+    step: usize,
+    weight: i32,
+) {
+    // Dispatch on the weight so each loop has a constant multiplier: SSE2 has no 32-bit
+    // lane multiply, and a variable one costs more than the box sum itself.
+    match weight {
+        1 => add_box_weighted::<1>(buf, top, bot, a, b, step),
+        -1 => add_box_weighted::<-1>(buf, top, bot, a, b, step),
+        -3 => add_box_weighted::<-3>(buf, top, bot, a, b, step),
+        _ => {
+            for (i, v) in buf.iter_mut().enumerate() {
+                let (ia, ib) = (a + i * step, b + i * step);
+                let s = bot[ib].wrapping_sub(bot[ia]).wrapping_sub(top[ib]).wrapping_add(top[ia]);
+                *v = v.wrapping_add((s as i32).wrapping_mul(weight));
+            }
+        }
+    }
+}
+
+#[inline]
+fn add_box_weighted<const W: i32>(
+    buf: &mut [i32],
+    top: &[u32],
+    bot: &[u32],
+    a: usize,
+    b: usize,
+    step: usize,
+) {
     let n = buf.len();
     if step == 1 {
         // Unit stride: equal-length slices so the loop has no bounds checks and vectorises.
         let (ta, tb, ba, bb) = (&top[a..a + n], &top[b..b + n], &bot[a..a + n], &bot[b..b + n]);
         for i in 0..n {
             let s = bb[i].wrapping_sub(ba[i]).wrapping_sub(tb[i]).wrapping_add(ta[i]);
-            buf[i] = buf[i].wrapping_add((s as i32).wrapping_mul(weight));
+            buf[i] = buf[i].wrapping_add((s as i32).wrapping_mul(W));
         }
     } else {
         for (i, v) in buf.iter_mut().enumerate() {
             let (ia, ib) = (a + i * step, b + i * step);
             let s = bot[ib].wrapping_sub(bot[ia]).wrapping_sub(top[ib]).wrapping_add(top[ia]);
-            *v = v.wrapping_add((s as i32).wrapping_mul(weight));
+            *v = v.wrapping_add((s as i32).wrapping_mul(W));
         }
     }
 }

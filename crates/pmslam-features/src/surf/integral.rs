@@ -89,7 +89,10 @@ impl IntegralImage {
         }
         let s = self.stride();
         let d = &self.data;
-        d[y1 * s + x1].wrapping_sub(d[y0 * s + x1]).wrapping_sub(d[y1 * s + x0]).wrapping_add(d[y0 * s + x0])
+        d[y1 * s + x1]
+            .wrapping_sub(d[y0 * s + x1])
+            .wrapping_sub(d[y1 * s + x0])
+            .wrapping_add(d[y0 * s + x0])
     }
 }
 

@@ -187,10 +187,16 @@ mod tests {
             if p.check_laplacian && a.laplacian_positive != b.laplacian_positive {
                 return f64::INFINITY;
             }
-            a.values.iter().zip(&b.values).map(|(x, y)| f64::from(x - y).powi(2)).sum::<f64>().sqrt()
+            a.values
+                .iter()
+                .zip(&b.values)
+                .map(|(x, y)| f64::from(x - y).powi(2))
+                .sum::<f64>()
+                .sqrt()
         };
         let nearest = |a: &Descriptor, set: &[Descriptor]| -> (usize, f64, f64) {
-            let mut ds: Vec<(f64, usize)> = set.iter().enumerate().map(|(j, b)| (dist(a, b), j)).collect();
+            let mut ds: Vec<(f64, usize)> =
+                set.iter().enumerate().map(|(j, b)| (dist(a, b), j)).collect();
             ds.sort_by(|x, y| x.0.total_cmp(&y.0));
             (ds[0].1, ds[0].0, ds.get(1).map_or(f64::INFINITY, |x| x.0))
         };
@@ -203,10 +209,15 @@ mod tests {
             if !d1.is_finite() {
                 continue;
             }
-            if let Some(r) = p.ratio && d2.is_finite() && d1 >= f64::from(r) * d2 {
+            if let Some(r) = p.ratio
+                && d2.is_finite()
+                && d1 >= f64::from(r) * d2
+            {
                 continue;
             }
-            if let Some(m) = p.max_distance && d1 >= f64::from(m) {
+            if let Some(m) = p.max_distance
+                && d1 >= f64::from(m)
+            {
                 continue;
             }
             if p.mutual && nearest(&t[j], q).0 != i {
@@ -248,7 +259,8 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_refused_with_their_name() {
-        let err = Matcher::new(MatcherParams { ratio: Some(1.5), ..Default::default() }).unwrap_err();
+        let err =
+            Matcher::new(MatcherParams { ratio: Some(1.5), ..Default::default() }).unwrap_err();
         assert_eq!(err.to_string(), "invalid parameter matcher.ratio = 1.5: must be in (0, 1]");
     }
 }

@@ -147,7 +147,11 @@ impl SurfStage {
     /// # Errors
     /// When a parameter is out of range.
     pub fn new(surf: SurfParams, tracker: TrackerParams) -> Result<Self, FeatureError> {
-        Ok(Self { surf: Surf::new(surf)?, tracker: DescriptorTracker::new(tracker)?, last: Vec::new() })
+        Ok(Self {
+            surf: Surf::new(surf)?,
+            tracker: DescriptorTracker::new(tracker)?,
+            last: Vec::new(),
+        })
     }
 
     /// The tracker (e.g. to inspect the number of live tracks).
