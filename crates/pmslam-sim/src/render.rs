@@ -18,8 +18,8 @@ use crate::terrain::{PYRAMID_BLOCKS, Terrain};
 
 /// Fine ray-marching step, in grid cells of horizontal travel.
 const MARCH_STEP_CELLS: f32 = 1.0;
-/// Secant refinements of a bracketed hit.
-const SECANT_ITERATIONS: usize = 3;
+/// Regula-falsi refinements of a bracketed hit (each one height sample).
+const SECANT_ITERATIONS: usize = 2;
 /// How far past a block boundary the march resumes, metres of ray (beats f32 rounding at the
 /// boundary while staying far below a cell).
 const BOUNDARY_NUDGE_M: f32 = 1e-5;
@@ -507,21 +507,32 @@ impl Ray<'_> {
 
 /// Secant steps inside a bracket `f(ta) > 0 >= f(tb)`.
 fn refine(ray: &Ray<'_>, mut ta: f32, mut fa: f32, mut tb: f32, mut fb: f32) -> f32 {
-    let mut tm = tb;
+    // Illinois regula falsi: a bracket end kept twice has its value halved, so the bracket
+    // shrinks from both sides; the answer is the secant root of the final bracket.
+    let mut kept = 0i8; // +1: `ta` kept last time, -1: `tb`
     for _ in 0..SECANT_ITERATIONS {
         let denom = fa - fb;
         if denom <= 0.0 {
             break;
         }
-        tm = ta + (tb - ta) * fa / denom;
+        let tm = ta + (tb - ta) * fa / denom;
         let fm = ray.f(tm);
         if fm > 0.0 {
             (ta, fa) = (tm, fm);
+            if kept == -1 {
+                fb *= 0.5;
+            }
+            kept = -1;
         } else {
             (tb, fb) = (tm, fm);
+            if kept == 1 {
+                fa *= 0.5;
+            }
+            kept = 1;
         }
     }
-    tm
+    let denom = fa - fb;
+    if denom > 0.0 { ta + (tb - ta) * fa / denom } else { tb }
 }
 
 #[cfg(test)]
