@@ -1,5 +1,6 @@
 //! One 512x512 frame of the paper's circle (`fixtures/circle/recipe.toml`), rendered from
-//! frame 0's true pose; the scene is built once, outside the measurement.
+//! frame 36's true pose (the scene is built once, outside that measurement), and the scene
+//! build itself (terrain, shadows, pyramid, shading table).
 //!
 //! `CARGO_TARGET_DIR=/work/target-sim cargo bench -p pmslam-sim --bench render`
 
@@ -16,6 +17,11 @@ fn render(c: &mut Criterion) {
     group.sample_size(20);
     group.bench_function("circle_frame_512", |b| {
         b.iter(|| black_box(scene.render_frame(black_box(36))))
+    });
+    group.sample_size(10);
+    let Ok(recipe) = Recipe::from_path(path.as_ref()) else { return };
+    group.bench_function("circle_scene_build", |b| {
+        b.iter(|| black_box(Scene::build(black_box(recipe.clone()))))
     });
     group.finish();
 }

@@ -26,10 +26,10 @@ const BOUNDARY_NUDGE_M: f32 = 1e-5;
 /// Grey level of a ray that leaves the terrain without hitting it (the black lunar sky).
 const SKY_LEVEL: u8 = 0;
 /// A ray starts its march at this fraction of the horizontal reach of the hit below it, and
-/// at least `COHERENCE_MIN_CELLS` short of it (see [`Renderer::render`]): 2 to 7.5 cm on the
-/// paper's camera, well beyond the millimetres by which a column's rays leave one vertical
-/// plane.
-const COHERENCE_MARGIN: f32 = 0.99;
+/// at least `COHERENCE_MIN_CELLS` short of it (see [`Renderer::render`]): 3 to 4 cm on the
+/// circle (1.5 cm cells), ten times the few millimetres by which a column's rays leave one
+/// vertical plane.
+const COHERENCE_MARGIN: f32 = 0.995;
 /// Plain fine steps a coherent start takes before handing over to the pyramid.
 const COHERENT_STEPS: usize = 16;
 /// The least margin of a coherent start, grid cells.
@@ -692,7 +692,16 @@ mod tests {
 
     #[test]
     fn a_coherent_start_finds_the_same_hit_as_a_full_march() {
-        let scene = Scene::build(rocky()).unwrap();
+        // Coarse cells (where COHERENCE_MIN_CELLS sets the margin) and the circle's 1.5 cm
+        // (where COHERENCE_MARGIN does).
+        for cell_m in [0.04, 0.015] {
+            let mut recipe = rocky();
+            recipe.terrain.cell_m = cell_m;
+            check_coherence(&Scene::build(recipe).unwrap());
+        }
+    }
+
+    fn check_coherence(scene: &Scene) {
         let rover = scene.true_pose(0).unwrap();
         let terrain = scene.terrain();
         let (origin, cell) = terrain.grid_frame();
