@@ -13,10 +13,20 @@ pub enum DetectionKind {
         /// `Dxx + Dyy > 0`, i.e. a dark blob on a brighter surround; `false` for a bright blob.
         laplacian_positive: bool,
     },
-    /// A saliency blob (region of interest).
+    /// A saliency blob (region of interest); the [`Detection`]'s `x`, `y` are its centroid.
+    /// See [`crate::saliency::Blob`] for the conventions.
     Blob {
         /// Area of the region in pixels.
         area_px: f64,
+        /// The lowest pixel `[x, y]` of the region (where a rock meets the ground: the point
+        /// Direct Depth can map).
+        ground_contact: [f64; 2],
+        /// Bounding box `[x_min, y_min, x_max, y_max]`, pixel edges.
+        bbox: [f64; 4],
+        /// Mean saliency over the region (also the detection's `response`).
+        mean_saliency: f64,
+        /// Shape and intensity statistics.
+        descriptor: crate::saliency::BlobDescriptor,
     },
 }
 

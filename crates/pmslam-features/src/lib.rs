@@ -4,6 +4,8 @@
 //! - [`surf`]: SURF after Bay et al. (CVIU 2008): Fast-Hessian detector on an integral image,
 //!   orientation, 64-D descriptor, brute-force matcher; [`surf::SurfStage`] adds a tracker.
 //! - [`track`]: trackers that keep track ids across frames ([`track::DescriptorTracker`]).
+//! - [`saliency`]: Itti-Koch-Niebur saliency maps and their blobs; [`saliency::SaliencyStage`]
+//!   adds the k-NN tracker of [`knn`] ([`knn::KnnTracker`], motion-predicted association).
 //! - [`feature`]: the types every configuration shares ([`Detection`], [`TrackedFeature`])
 //!   and the [`FeatureStage`] trait the pipeline drives, so it can switch configurations
 //!   without knowing which one runs.
@@ -33,6 +35,8 @@
 mod error;
 pub mod feature;
 pub mod gray;
+pub mod knn;
+pub mod saliency;
 pub mod surf;
 pub mod track;
 

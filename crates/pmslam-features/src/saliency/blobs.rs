@@ -1,0 +1,484 @@
+//! Blobs from a saliency map: threshold, 8-connected components, per-component statistics.
+
+use super::plane::Plane;
+use crate::FeatureError;
+
+/// How the saliency map is cut into foreground and background.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Threshold {
+    /// Keep pixels above this fraction of the map's maximum, in `(0, 1)`.
+    Relative(f32),
+    /// Otsu's threshold on a 256-bin histogram of the map scaled to its maximum.
+    Otsu,
+    /// One blob per local maximum of the map: the region around the peak above `fraction`
+    /// of the peak's own value (stronger peaks claim their pixels first). Only peaks above
+    /// `min_peak` times the map's maximum seed a blob. Unlike a global cut, a blob does not
+    /// change when the map is rescaled by a distant change of the scene (Itti's `N(·)` is
+    /// global), which keeps centroids repeatable.
+    Peak {
+        /// In `(0, 1)`.
+        fraction: f32,
+        /// In `[0, 1)`.
+        min_peak: f32,
+    },
+}
+
+/// Tuning of the blob extraction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlobParams {
+    /// Foreground threshold. Default `Relative(0.4)` (the best of 0.3-0.6 on the peers' pairs).
+    pub threshold: Threshold,
+    /// Smallest blob kept, in full-resolution pixels (> 0). Default 16.
+    pub min_area_px: f64,
+    /// Largest blob kept, in full-resolution pixels (>= `min_area_px`). Default 20 000.
+    pub max_area_px: f64,
+    /// Keep at most this many blobs (the largest mean saliency first). Default `None`.
+    pub max_blobs: Option<usize>,
+    /// How the centroid weighs the region's pixels. Default [`CentroidWeight::AboveThreshold`].
+    pub centroid: CentroidWeight,
+}
+
+/// Pixel weights of a blob's centroid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CentroidWeight {
+    /// Saliency minus the region's threshold (the peak dominates; the rim, which moves with
+    /// the threshold, counts little).
+    #[default]
+    AboveThreshold,
+    /// Saliency.
+    Saliency,
+    /// Every pixel alike (the region's centre of area).
+    Uniform,
+}
+
+impl Default for BlobParams {
+    fn default() -> Self {
+        Self {
+            threshold: Threshold::Relative(0.4),
+            min_area_px: 16.0,
+            max_area_px: 20_000.0,
+            max_blobs: None,
+            centroid: CentroidWeight::AboveThreshold,
+        }
+    }
+}
+
+impl BlobParams {
+    /// Checks the ranges.
+    ///
+    /// # Errors
+    /// [`FeatureError::InvalidParameter`] naming the bad field.
+    pub fn validate(&self) -> Result<(), FeatureError> {
+        if let Threshold::Relative(f) = self.threshold
+            && !(f > 0.0 && f < 1.0)
+        {
+            return Err(FeatureError::invalid(
+                "blobs.threshold",
+                f,
+                "a relative threshold must be in (0, 1)",
+            ));
+        }
+        if let Threshold::Peak { fraction, min_peak } = self.threshold
+            && !(fraction > 0.0 && fraction < 1.0 && (0.0..1.0).contains(&min_peak))
+        {
+            return Err(FeatureError::invalid(
+                "blobs.threshold",
+                format!("peak {fraction}, min {min_peak}"),
+                "a peak threshold needs fraction in (0, 1) and min_peak in [0, 1)",
+            ));
+        }
+        if !(self.min_area_px.is_finite() && self.min_area_px > 0.0) {
+            return Err(FeatureError::invalid(
+                "blobs.min_area_px",
+                self.min_area_px,
+                "must be finite and > 0",
+            ));
+        }
+        if !(self.max_area_px.is_finite() && self.max_area_px >= self.min_area_px) {
+            return Err(FeatureError::invalid(
+                "blobs.max_area_px",
+                self.max_area_px,
+                "must be finite and >= min_area_px",
+            ));
+        }
+        if self.max_blobs == Some(0) {
+            return Err(FeatureError::invalid("blobs.max_blobs", 0, "must be >= 1 when set"));
+        }
+        Ok(())
+    }
+}
+
+/// Shape and intensity statistics of a blob: a small descriptor for association.
+///
+/// Intensities are those of the (equalised) input in `[0, 1]`; saliencies those of the map.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BlobDescriptor {
+    /// `sqrt(λ1 / λ2) >= 1` of the region's second-moment matrix (1 = round).
+    pub elongation: f64,
+    /// Area over bounding-box area, in `(0, 1]`.
+    pub fill_ratio: f64,
+    /// Mean input intensity over the region.
+    pub mean_intensity: f64,
+    /// Standard deviation of the input intensity over the region.
+    pub intensity_std: f64,
+    /// Largest saliency in the region.
+    pub peak_saliency: f64,
+}
+
+impl BlobDescriptor {
+    /// The fields as an array, in declaration order.
+    #[must_use]
+    pub fn to_array(&self) -> [f64; 5] {
+        [
+            self.elongation,
+            self.fill_ratio,
+            self.mean_intensity,
+            self.intensity_std,
+            self.peak_saliency,
+        ]
+    }
+}
+
+/// One blob, in full-resolution pixel coordinates (`(0, 0)` = centre of the top-left pixel).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Blob {
+    /// Centroid `[x, y]`, weighted by the saliency above the threshold.
+    pub centroid: [f64; 2],
+    /// Ground-contact point `[x, y]`: the mean column of the region's lowest row, and that
+    /// row. Direct Depth maps ground points; a rock's centroid is above the ground.
+    pub ground_contact: [f64; 2],
+    /// Area in full-resolution pixels.
+    pub area_px: f64,
+    /// Bounding box `[x_min, y_min, x_max, y_max]` in pixel edges (a single pixel at `(x, y)`
+    /// spans `x - 0.5 ..= x + 0.5`).
+    pub bbox: [f64; 4],
+    /// Mean saliency over the region.
+    pub mean_saliency: f64,
+    /// Shape and intensity statistics.
+    pub descriptor: BlobDescriptor,
+}
+
+impl Blob {
+    /// Equivalent radius `sqrt(area / pi)`, pixels.
+    #[must_use]
+    pub fn radius_px(&self) -> f64 {
+        (self.area_px / std::f64::consts::PI).sqrt()
+    }
+}
+
+/// Otsu's threshold of the values of `map` in `[0, max]`, as a value of the map.
+fn otsu(map: &Plane, max: f32) -> f32 {
+    const BINS: usize = 256;
+    let mut hist = [0u32; BINS];
+    let scale = (BINS - 1) as f32 / max;
+    for &v in &map.data {
+        hist[((v * scale) as usize).min(BINS - 1)] += 1;
+    }
+    let total: f64 = map.data.len() as f64;
+    let sum_all: f64 = hist.iter().enumerate().map(|(i, &c)| i as f64 * f64::from(c)).sum();
+    let (mut w0, mut sum0, mut best, mut best_t) = (0.0f64, 0.0f64, -1.0f64, 0usize);
+    for (t, &c) in hist.iter().enumerate() {
+        w0 += f64::from(c);
+        sum0 += t as f64 * f64::from(c);
+        let w1 = total - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let (m0, m1) = (sum0 / w0, (sum_all - sum0) / w1);
+        let between = w0 * w1 * (m0 - m1).powi(2);
+        if between > best {
+            best = between;
+            best_t = t;
+        }
+    }
+    // Foreground = bins above best_t: the threshold is the upper edge of bin best_t.
+    (best_t as f32 + 1.0) / scale
+}
+
+/// `true` when no 8-neighbour of `(x, y)` is larger.
+fn is_local_max(map: &Plane, x: usize, y: usize) -> bool {
+    let (w, h) = (map.w, map.h);
+    let v = map.data[y * w + x];
+    for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+        for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+            if map.data[yy * w + xx] > v {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Scratch of [`extract`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct BlobScratch {
+    labels: Vec<u32>,
+    seeds: Vec<(u32, f32)>,
+    stack: Vec<u32>,
+    pixels: Vec<u32>,
+}
+
+/// Blobs of `map` (pyramid level `level`, so a map pixel is `2^level` full-resolution pixels
+/// wide); `intensity` is the input at the same level; `full` the full-resolution size.
+pub(crate) fn extract(
+    map: &Plane,
+    intensity: &Plane,
+    level: usize,
+    full: (usize, usize),
+    params: &BlobParams,
+    s: &mut BlobScratch,
+) -> Vec<Blob> {
+    let (w, h) = (map.w, map.h);
+    let max = map.max();
+    if w == 0 || h == 0 || !(max.is_finite() && max > 0.0) || intensity.w != w || intensity.h != h {
+        return Vec::new();
+    }
+    // Seeds in the order they claim pixels, each with the level its region is cut at.
+    s.seeds.clear();
+    match params.threshold {
+        Threshold::Relative(f) => s.seeds.extend((0..(w * h) as u32).map(|p| (p, f * max))),
+        Threshold::Otsu => {
+            let t = otsu(map, max);
+            s.seeds.extend((0..(w * h) as u32).map(|p| (p, t)));
+        }
+        Threshold::Peak { fraction, min_peak } => {
+            let floor = min_peak * max;
+            for y in 0..h {
+                for x in 0..w {
+                    let v = map.data[y * w + x];
+                    if v <= floor || !is_local_max(map, x, y) {
+                        continue;
+                    }
+                    s.seeds.push(((y * w + x) as u32, fraction * v));
+                }
+            }
+            s.seeds.sort_by(|a, b| {
+                map.data[b.0 as usize].total_cmp(&map.data[a.0 as usize]).then(a.0.cmp(&b.0))
+            });
+        }
+    }
+    let step = (1usize << level) as f64;
+    let half = step / 2.0;
+    let pixel_area = step * step;
+    s.labels.clear();
+    s.labels.resize(w * h, 0);
+    let mut blobs = Vec::new();
+    for k in 0..s.seeds.len() {
+        let (start, t) = s.seeds[k];
+        let start = start as usize;
+        if s.labels[start] != 0 || map.data[start] <= t {
+            continue;
+        }
+        // Flood fill (8-connected) from `start`; collect the component's pixels.
+        s.labels[start] = 1;
+        s.stack.clear();
+        s.pixels.clear();
+        s.stack.push(start as u32);
+        while let Some(p) = s.stack.pop() {
+            s.pixels.push(p);
+            let (x, y) = ((p as usize) % w, (p as usize) / w);
+            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                    let q = yy * w + xx;
+                    if s.labels[q] == 0 && map.data[q] > t {
+                        s.labels[q] = 1;
+                        s.stack.push(q as u32);
+                    }
+                }
+            }
+        }
+        let area = s.pixels.len() as f64 * pixel_area;
+        if area < params.min_area_px || area > params.max_area_px {
+            continue;
+        }
+        blobs.push(statistics(
+            map,
+            intensity,
+            &mut s.pixels,
+            t,
+            params.centroid,
+            step,
+            half,
+            area,
+            full,
+        ));
+    }
+    blobs.sort_by(|a, b| {
+        b.mean_saliency
+            .total_cmp(&a.mean_saliency)
+            .then(a.centroid[1].total_cmp(&b.centroid[1]))
+            .then(a.centroid[0].total_cmp(&b.centroid[0]))
+    });
+    if let Some(n) = params.max_blobs {
+        blobs.truncate(n);
+    }
+    blobs
+}
+
+#[allow(clippy::too_many_arguments, reason = "one private helper of `extract`")]
+fn statistics(
+    map: &Plane,
+    intensity: &Plane,
+    pixels: &mut [u32],
+    t: f32,
+    weight: CentroidWeight,
+    step: f64,
+    half: f64,
+    area: f64,
+    full: (usize, usize),
+) -> Blob {
+    let w = map.w;
+    // A fixed pixel order makes the sums independent of the flood fill's visiting order.
+    pixels.sort_unstable();
+    let (mut sw, mut swx, mut swy) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+    let (mut ssal, mut peak, mut si, mut sii) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut xmin, mut xmax, mut ymin, mut ymax) = (usize::MAX, 0usize, usize::MAX, 0usize);
+    for &p in pixels.iter() {
+        let (x, y) = ((p as usize) % w, (p as usize) / w);
+        let v = f64::from(map.data[p as usize]);
+        let wt = match weight {
+            CentroidWeight::AboveThreshold => v - f64::from(t),
+            CentroidWeight::Saliency => v,
+            CentroidWeight::Uniform => 1.0,
+        };
+        let (fx, fy) = (x as f64, y as f64);
+        sw += wt;
+        swx += wt * fx;
+        swy += wt * fy;
+        sx += fx;
+        sy += fy;
+        sxx += fx * fx;
+        syy += fy * fy;
+        sxy += fx * fy;
+        ssal += v;
+        peak = peak.max(v);
+        let i = f64::from(intensity.data[p as usize]);
+        si += i;
+        sii += i * i;
+        xmin = xmin.min(x);
+        xmax = xmax.max(x);
+        ymin = ymin.min(y);
+        ymax = ymax.max(y);
+    }
+    let n = pixels.len() as f64;
+    let (cx, cy) = if sw > 0.0 { (swx / sw, swy / sw) } else { (sx / n, sy / n) };
+    // Lowest row (largest y): pixels are sorted by index, so they are the last ones.
+    let (mut bottom_sum, mut bottom_n) = (0.0f64, 0.0f64);
+    for &p in pixels.iter().rev() {
+        if (p as usize) / w != ymax {
+            break;
+        }
+        bottom_sum += ((p as usize) % w) as f64;
+        bottom_n += 1.0;
+    }
+    let (mx, my) = (sx / n, sy / n);
+    let (cxx, cyy, cxy) =
+        (sxx / n - mx * mx + 1.0 / 12.0, syy / n - my * my + 1.0 / 12.0, sxy / n - mx * my);
+    let tr = cxx + cyy;
+    let disc = ((cxx - cyy).powi(2) + 4.0 * cxy * cxy).sqrt();
+    let (l1, l2) = ((tr + disc) / 2.0, ((tr - disc) / 2.0).max(1e-12));
+    let mean_i = si / n;
+    let (fw, fh) = (full.0 as f64, full.1 as f64);
+    let bbox = [
+        (xmin as f64 * step - half).max(-0.5),
+        (ymin as f64 * step - half).max(-0.5),
+        (xmax as f64 * step + half).min(fw - 0.5),
+        (ymax as f64 * step + half).min(fh - 0.5),
+    ];
+    let box_area = ((xmax - xmin + 1) * (ymax - ymin + 1)) as f64;
+    Blob {
+        centroid: [cx * step, cy * step],
+        ground_contact: [bottom_sum / bottom_n * step, (ymax as f64 * step).min(fh - 1.0)],
+        area_px: area,
+        bbox,
+        mean_saliency: ssal / n,
+        descriptor: BlobDescriptor {
+            elongation: (l1 / l2).sqrt(),
+            fill_ratio: n / box_area,
+            mean_intensity: mean_i,
+            intensity_std: (sii / n - mean_i * mean_i).max(0.0).sqrt(),
+            peak_saliency: peak,
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plane(w: usize, h: usize, f: impl Fn(usize, usize) -> f32) -> Plane {
+        let mut p = Plane::default();
+        p.reset(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                p.data[y * w + x] = f(x, y);
+            }
+        }
+        p
+    }
+
+    fn params(min_area_px: f64) -> BlobParams {
+        BlobParams { min_area_px, ..BlobParams::default() }
+    }
+
+    #[test]
+    fn a_square_gives_its_centroid_contact_area_and_box() {
+        // A 5x4 block (x 10..15, y 20..24) of saliency 1 on 0.
+        let map =
+            plane(
+                40,
+                40,
+                |x, y| if (10..15).contains(&x) && (20..24).contains(&y) { 1.0 } else { 0.0 },
+            );
+        let inten = plane(40, 40, |_, _| 0.5);
+        let blobs = extract(&map, &inten, 0, (40, 40), &params(1.0), &mut BlobScratch::default());
+        assert_eq!(blobs.len(), 1);
+        let b = &blobs[0];
+        assert_eq!(b.centroid, [12.0, 21.5]);
+        assert_eq!(b.ground_contact, [12.0, 23.0]);
+        assert_eq!(b.area_px, 20.0);
+        assert_eq!(b.bbox, [9.5, 19.5, 14.5, 23.5]);
+        assert_eq!(b.descriptor.fill_ratio, 1.0);
+        assert_eq!(b.descriptor.mean_intensity, 0.5);
+        // Second moments of a 5x4 block (with the 1/12 of a pixel's own extent): 25/12 and
+        // 16/12, elongation sqrt(25/16) = 1.25.
+        assert!((b.descriptor.elongation - 1.25).abs() < 1e-12);
+        // At level 2 the same block stands for 16x the area, coordinates times 4.
+        let b2 = extract(&map, &inten, 2, (160, 160), &params(1.0), &mut BlobScratch::default())[0];
+        assert_eq!((b2.centroid, b2.area_px), ([48.0, 86.0], 320.0));
+        assert_eq!(b2.bbox, [38.0, 78.0, 58.0, 94.0]);
+    }
+
+    #[test]
+    fn diagonal_neighbours_join_and_area_limits_apply() {
+        // Two pixels touching at a corner form one 8-connected blob; a lone pixel is dropped
+        // by min_area 2.
+        let map = plane(10, 10, |x, y| {
+            if (x, y) == (2, 2) || (x, y) == (3, 3) || (x, y) == (7, 7) { 1.0 } else { 0.0 }
+        });
+        let inten = plane(10, 10, |_, _| 0.0);
+        let blobs = extract(&map, &inten, 0, (10, 10), &params(2.0), &mut BlobScratch::default());
+        assert_eq!(blobs.len(), 1);
+        assert_eq!(blobs[0].centroid, [2.5, 2.5]);
+        let p = BlobParams { max_area_px: 1.5, ..params(1.0) };
+        assert_eq!(extract(&map, &inten, 0, (10, 10), &p, &mut BlobScratch::default()).len(), 1);
+    }
+
+    #[test]
+    fn otsu_splits_two_levels() {
+        let map = plane(10, 10, |x, _| if x < 5 { 0.2 } else { 0.9 });
+        let t = otsu(&map, 0.9);
+        assert!(t > 0.2 && t < 0.9, "{t}");
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let bad = BlobParams { threshold: Threshold::Relative(1.0), ..BlobParams::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("blobs.threshold"));
+        let bad = BlobParams { max_area_px: 1.0, ..BlobParams::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("blobs.max_area_px"));
+        let bad = BlobParams { min_area_px: f64::NAN, ..BlobParams::default() };
+        assert!(bad.validate().unwrap_err().to_string().contains("blobs.min_area_px"));
+    }
+}

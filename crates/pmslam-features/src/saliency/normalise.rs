@@ -1,0 +1,226 @@
+//! Itti's map normalisation operator `N(·)` and the contrast equalisation of the input.
+
+use super::plane::Plane;
+
+/// Local maxima below this fraction of the map's maximum are ignored by `N(·)` (Walther and
+/// Koch's SaliencyToolbox uses the same 0.1: without it, noise maxima of a flat map would all
+/// count and pull the mean towards zero).
+pub const LOCAL_MAX_THRESHOLD: f32 = 0.1;
+
+/// Itti, Koch and Niebur's `N(·)` (PAMI 1998, §2.2), in place: (1) scale the map to `[0, 1]`,
+/// (2) find the mean `m` of its local maxima other than the global one, (3) multiply by
+/// `(1 - m)^2`. A map with one strong peak keeps it; a map with many comparable peaks is
+/// suppressed. A map whose maximum is below `floor` (no contrast the input can carry) is set
+/// to zero, so that rounding noise is never amplified into features.
+pub(crate) fn normalise(map: &mut Plane, floor: f32, how: MapNormalisation) {
+    match how {
+        MapNormalisation::Itti => itti_normalise(map, floor),
+        MapNormalisation::Range => {
+            let max = map.max();
+            if !(max.is_finite() && max > floor) {
+                map.data.fill(0.0);
+                return;
+            }
+            let inv = 1.0 / max;
+            for v in &mut map.data {
+                *v *= inv;
+            }
+        }
+    }
+}
+
+/// How feature and conspicuity maps are normalised before they are added.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MapNormalisation {
+    /// Itti's `N(·)`: scale to `[0, 1]`, then weight by `(1 - m)^2`, `m` the mean of the other
+    /// local maxima (promotes maps with few strong peaks).
+    #[default]
+    Itti,
+    /// Scale to `[0, 1]` only (Itti and Koch's "linear combination" baseline, 2001).
+    Range,
+}
+
+pub(crate) fn itti_normalise(map: &mut Plane, floor: f32) {
+    let max = map.max();
+    if !(max.is_finite() && max > floor) {
+        map.data.fill(0.0);
+        return;
+    }
+    let inv = 1.0 / max;
+    for v in &mut map.data {
+        *v *= inv;
+    }
+    let (mut sum, mut count) = (0.0f64, 0usize);
+    for_each_local_max(map, LOCAL_MAX_THRESHOLD, |v| {
+        sum += f64::from(v);
+        count += 1;
+    });
+    // The global maximum (value 1) is one of the local maxima; leave it out of the mean.
+    let mean_others = if count > 1 { ((sum - 1.0) / (count - 1) as f64) as f32 } else { 0.0 };
+    let gain = (1.0 - mean_others).powi(2);
+    for v in &mut map.data {
+        *v *= gain;
+    }
+}
+
+/// Calls `f(v)` for every pixel `>= threshold` that no 8-neighbour exceeds.
+fn for_each_local_max(map: &Plane, threshold: f32, mut f: impl FnMut(f32)) {
+    let (w, h) = (map.w, map.h);
+    let d = &map.data;
+    for y in 0..h {
+        let interior_row = y > 0 && y + 1 < h;
+        for x in 0..w {
+            let v = d[y * w + x];
+            if v < threshold {
+                continue;
+            }
+            let is_max = if interior_row && x > 0 && x + 1 < w {
+                let (up, mid, down) = ((y - 1) * w + x, y * w + x, (y + 1) * w + x);
+                d[up - 1] <= v
+                    && d[up] <= v
+                    && d[up + 1] <= v
+                    && d[mid - 1] <= v
+                    && d[mid + 1] <= v
+                    && d[down - 1] <= v
+                    && d[down] <= v
+                    && d[down + 1] <= v
+            } else {
+                let mut m = true;
+                for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                    for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                        m &= d[yy * w + xx] <= v;
+                    }
+                }
+                m
+            };
+            if is_max {
+                f(v);
+            }
+        }
+    }
+}
+
+/// How the 8-bit input is mapped to `[0, 1]` before the pyramid.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum ContrastEqualisation {
+    /// `v / 255`.
+    Off,
+    /// Linear stretch between two percentiles of the frame's histogram (clipped outside):
+    /// keeps the order and the ratios of contrasts, widens a narrow intensity range.
+    Stretch {
+        /// Lower percentile in `[0, 100)`, e.g. 1.
+        low_percent: f64,
+        /// Upper percentile in `(low_percent, 100]`, e.g. 99.
+        high_percent: f64,
+    },
+    /// Global histogram equalisation (the cumulative histogram as the intensity map), as in
+    /// the Surrey rock-detection work for the narrow range of planetary scenes.
+    #[default]
+    Histogram,
+}
+
+/// The `u8 -> [0, 1]` look-up table of `eq` for a frame with histogram `hist` (256 bins).
+pub(crate) fn equalisation_lut(eq: ContrastEqualisation, hist: &[u32; 256]) -> [f32; 256] {
+    let mut lut = [0.0f32; 256];
+    let total: u64 = hist.iter().map(|&c| u64::from(c)).sum();
+    match eq {
+        ContrastEqualisation::Off => {
+            for (i, l) in lut.iter_mut().enumerate() {
+                *l = i as f32 / 255.0;
+            }
+        }
+        _ if total == 0 => {}
+        ContrastEqualisation::Stretch { low_percent, high_percent } => {
+            let level_at = |percent: f64| -> usize {
+                let target = (percent / 100.0 * total as f64).ceil().max(1.0) as u64;
+                let mut cum = 0u64;
+                for (i, &c) in hist.iter().enumerate() {
+                    cum += u64::from(c);
+                    if cum >= target {
+                        return i;
+                    }
+                }
+                255
+            };
+            let (lo, hi) = (level_at(low_percent), level_at(high_percent));
+            if hi <= lo {
+                // A (nearly) constant frame: nothing to stretch, all one value.
+                lut.fill(0.5);
+                return lut;
+            }
+            let span = (hi - lo) as f32;
+            for (i, l) in lut.iter_mut().enumerate() {
+                *l = ((i as f32 - lo as f32) / span).clamp(0.0, 1.0);
+            }
+        }
+        ContrastEqualisation::Histogram => {
+            // cdf(v) mapped so the darkest occupied level goes to 0 and the brightest to 1;
+            // a constant frame maps to one value (no contrast is created).
+            let first = hist.iter().position(|&c| c > 0).unwrap_or(0);
+            let mut cum = 0u64;
+            let first_count = u64::from(hist[first]);
+            let denom = total.saturating_sub(first_count);
+            for (i, l) in lut.iter_mut().enumerate() {
+                cum += u64::from(hist[i]);
+                *l = if denom == 0 {
+                    0.5
+                } else {
+                    (cum.saturating_sub(first_count)) as f32 / denom as f32
+                };
+            }
+        }
+    }
+    lut
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plane(w: usize, h: usize, data: Vec<f32>) -> Plane {
+        Plane { w, h, data }
+    }
+
+    #[test]
+    fn one_peak_is_kept_and_many_equal_peaks_are_suppressed() {
+        let mut one = plane(5, 1, vec![0.0, 0.0, 2.0, 0.0, 0.0]);
+        itti_normalise(&mut one, 1e-4);
+        assert_eq!(one.data, vec![0.0, 0.0, 1.0, 0.0, 0.0]);
+        // Three equal peaks: mean of the others is 1, the map is zeroed (gain (1 - 1)^2).
+        let mut three = plane(7, 1, vec![1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]);
+        itti_normalise(&mut three, 1e-4);
+        assert!(three.data.iter().all(|&v| v == 0.0));
+        // Peaks 1 and 0.5: gain (1 - 0.5)^2 = 0.25.
+        let mut two = plane(5, 1, vec![4.0, 0.0, 0.0, 0.0, 2.0]);
+        itti_normalise(&mut two, 1e-4);
+        assert_eq!(two.data, vec![0.25, 0.0, 0.0, 0.0, 0.125]);
+    }
+
+    #[test]
+    fn a_map_below_the_floor_is_zeroed() {
+        let mut m = plane(3, 1, vec![1e-6, 0.0, 5e-7]);
+        itti_normalise(&mut m, 1e-4);
+        assert!(m.data.iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn histogram_equalisation_spreads_a_narrow_range_over_0_1() {
+        let mut hist = [0u32; 256];
+        hist[100] = 10;
+        hist[101] = 10;
+        hist[102] = 20;
+        let lut = equalisation_lut(ContrastEqualisation::Histogram, &hist);
+        assert_eq!((lut[100], lut[101], lut[102]), (0.0, 1.0 / 3.0, 1.0));
+        let flat = equalisation_lut(ContrastEqualisation::Histogram, &{
+            let mut h = [0u32; 256];
+            h[7] = 99;
+            h
+        });
+        assert_eq!(flat[7], 0.5);
+        let s = equalisation_lut(
+            ContrastEqualisation::Stretch { low_percent: 0.0, high_percent: 100.0 },
+            &hist,
+        );
+        assert_eq!((s[100], s[101], s[102]), (0.0, 0.5, 1.0));
+    }
+}
