@@ -16,7 +16,7 @@ use anyhow::{Context, bail};
 use pmslam::features::gray::load_gray;
 use pmslam::features::surf::{Descriptor, Keypoint, ScaleInterpolation, Surf, SurfParams};
 
-const USAGE: &str = "usage: cargo xtask features --detector surf IMAGE... --out DIR \
+const USAGE: &str = "usage: cargo xtask features --detector surf|saliency IMAGE... --out DIR \
 [--threshold T] [--max-points N] [--octaves N] [--initial-step N] [--upright] [--linear-scale]";
 
 /// Parsed command line.
@@ -25,6 +25,8 @@ struct Args {
     images: Vec<PathBuf>,
     out: PathBuf,
     params: SurfParams,
+    /// `surf` or `saliency` (blobs: centroid, equivalent radius, mean saliency; no descriptors).
+    detector: String,
 }
 
 fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> anyhow::Result<&'a str> {
@@ -69,20 +71,24 @@ fn parse(args: &[String]) -> anyhow::Result<Args> {
         }
     }
     match detector.as_deref() {
-        Some("surf") => {}
-        Some(other) => bail!("unknown detector {other} (available: surf)\n{USAGE}"),
+        Some("surf" | "saliency") => {}
+        Some(other) => bail!("unknown detector {other} (available: surf, saliency)\n{USAGE}"),
         None => bail!("--detector is required\n{USAGE}"),
     }
     let out = out.with_context(|| format!("--out is required\n{USAGE}"))?;
     if images.is_empty() {
         bail!("no images given\n{USAGE}");
     }
-    Ok(Args { images, out, params })
+    let detector = detector.unwrap_or_default();
+    Ok(Args { images, out, params, detector })
 }
 
 /// Runs the subcommand; `args` are the words after `features`.
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     let args = parse(args)?;
+    if args.detector == "saliency" {
+        return run_saliency(&args);
+    }
     let mut surf = Surf::new(args.params.clone())?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
@@ -104,6 +110,32 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             &descriptors_csv(&provenance, &found.descriptors),
         )?;
         eprintln!("{}: {} points", path.display(), found.keypoints.len());
+    }
+    Ok(())
+}
+
+/// `--detector saliency`: default [`SaliencyParams`]; per image `<stem>.kp.csv` with the blob
+/// centroid as `x,y`, the equivalent radius `sqrt(area / pi)` as `scale`, `angle` -1 and the
+/// mean saliency as `response` (the SURF options do not apply).
+fn run_saliency(args: &Args) -> anyhow::Result<()> {
+    use pmslam::features::saliency::{Saliency, SaliencyParams};
+    let params = SaliencyParams::default();
+    let mut saliency = Saliency::new(params.clone())?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    for path in &args.images {
+        let blobs = saliency.detect(&load_gray(path)?);
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .with_context(|| format!("{}: no file name", path.display()))?;
+        let mut s = format!("# pmslam-features saliency {params:?} on {}\n", path.display());
+        s.push_str("x,y,scale,angle,response\n");
+        for b in &blobs {
+            let _ = writeln!(s, "{},{},{},-1,{:e}", b.centroid[0], b.centroid[1], b.radius_px(), b.mean_saliency);
+        }
+        write_file(&args.out.join(format!("{stem}.kp.csv")), &s)?;
+        eprintln!("{}: {} blobs", path.display(), blobs.len());
     }
     Ok(())
 }
