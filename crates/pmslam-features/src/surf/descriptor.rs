@@ -42,8 +42,9 @@ pub struct DescriptorParams {
     pub upright: bool,
     /// Read every s x s descriptor cell at its exact real-valued position and size (bilinear
     /// integral image) instead of rounding it to whole pixels as Bay et al. do. Costs about
-    /// 4x the descriptor's memory reads; measured on the peers' 15 pairs it raises the
-    /// matching score from 0.52 to 0.55. Default `true`.
+    /// 4x the descriptor's memory reads (about +25 % detect+describe time on a 512x512
+    /// frame with 1000 points); measured on the peers' 15 pairs it raises the matching score
+    /// from 0.515 to 0.554. Default `true`.
     pub exact_sampling: bool,
 }
 
@@ -238,8 +239,9 @@ impl SurfDescriptor {
     /// integral read from the integral image at its exact real-valued position, and each of the
     /// 20x20 samples is the wavelet made of the 2x2 cells around it. Bay et al. instead take
     /// axis-aligned wavelets at rounded positions and rotate the responses, which is cheaper
-    /// but not sub-pixel-covariant (measured on the peers' pairs: matching score 0.46 against
-    /// 0.55 with exact positions).
+    /// but not sub-pixel-covariant (measured on the peers' 15 pairs: matching score 0.46 with
+    /// Bay's rounding in both orientation and descriptor, 0.515 with exact orientation only,
+    /// 0.554 with both exact). [`DescriptorParams::exact_sampling`] `= false` rounds the cells.
     #[must_use]
     pub fn descriptor(&self, integral: &IntegralImage, kp: &Keypoint, angle: f32) -> Descriptor {
         const CELLS: usize = SAMPLES + 1;

@@ -47,12 +47,15 @@ pub struct HessianParams {
 pub enum ScaleInterpolation {
     /// Bay et al.: the scale offset of the 3-D quadratic fit, linear in filter size `L`.
     /// Filter sizes 40 % apart make it biased: up to +13 % on Gaussian blobs (measured with
-    /// the closed-form box responses; see `tests/localisation.rs`).
+    /// the closed-form box responses; see `tests/localisation.rs`). On the peers' 15 warped
+    /// pairs it nevertheless matches better (matching score 0.587 against 0.554, overlap
+    /// repeatability 0.813 against 0.805): a smooth, monotone map of the offset is what
+    /// cross-image consistency needs, and the bias only enlarges the descriptor window.
     Linear,
     /// A parabola through `(ln L, ln det)` of the three layers (the response of a blob is
     /// close to a Gaussian in log scale), falling back to `(ln L, det)` when a neighbour's
-    /// determinant is not positive: within ~1 % on the same blobs. The x, y offsets still
-    /// come from the 3-D fit.
+    /// determinant is not positive: within ~1 % on the same blobs (the 5 % criterion).
+    /// The x, y offsets still come from the 3-D fit.
     #[default]
     LogLog,
 }
