@@ -11,6 +11,7 @@ use anyhow::{Context, Result, bail};
 mod features;
 mod plot;
 mod render;
+mod replay;
 
 const USAGE: &str = "\
 usage: cargo xtask <command> [args]
@@ -25,8 +26,9 @@ commands:
         render a fixture's frames into the cache under target/ (e.g. fixtures/circle)
   features --detector surf IMAGE... --out DIR
         detect and describe features, writing the peers' CSV formats
-  replay FIXTURE
-        the reconfigurable pipeline end to end (not yet available: issue 7)
+  replay FIXTURE [--out DIR] [--config FILE] [--measured]
+        the paper's experiment: render FIXTURE if needed, run it reconfigurable,
+        SURF only and saliency only, print a summary and write Figures 7-11 (SVG)
 ";
 
 /// The repository root (xtask lives one level below it).
@@ -168,11 +170,7 @@ fn run(args: &[String]) -> Result<()> {
         "fis-surface" => fis_surface(rest),
         "render" => render::run(rest),
         "features" => features::run(rest),
-        "replay" => bail!(
-            "replay is not available yet: the reconfigurable pipeline lands with issue 7.\n\
-             What runs today: `cargo xtask fis-surface`, `cargo xtask render fixtures/circle`,\n\
-             `cargo xtask features --detector surf IMAGE... --out DIR`."
-        ),
+        "replay" => replay::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -51,3 +51,5 @@ mod error;
 pub use camera::{Camera, CameraParams};
 pub use direct_depth::{GroundMeasurement, Ray};
 pub use error::DepthError;
+/// The linear-algebra crate of this API (`Point2`, `Matrix2`, ...), so users need not pin it.
+pub use nalgebra;

@@ -120,6 +120,9 @@ pub struct Config {
     pub camera: CameraParams,
     /// Pixel noise of a tracked feature, standard deviation in pixels (both axes).
     pub pixel_sigma_px: f64,
+    /// Height of the true ground (or of a feature on a rock) above the flat plane Direct Depth
+    /// assumes, standard deviation in metres: it moves the ground point along the pixel's ray.
+    pub ground_sigma_m: f64,
     /// The filter.
     pub ekf: EkfConfig,
     /// The fuzzy engine's definition (validated: `Engine::new` accepts it).
@@ -186,8 +189,9 @@ impl Config {
             .map_err(|source| ConfigError::Camera { path: path.to_string(), source })?;
 
         let meas = Section::of(&root, "measurement").map_err(key)?;
-        meas.only(&["pixel_sigma_px"]).map_err(key)?;
+        meas.only(&["pixel_sigma_px", "ground_sigma_m"]).map_err(key)?;
         let pixel_sigma_px = meas.positive("pixel_sigma_px", 1.0).map_err(key)?;
+        let ground_sigma_m = meas.f64_in("ground_sigma_m", 0.0, 0.0, 10.0, false).map_err(key)?;
 
         let ekf = Self::ekf(&root).map_err(key)?;
         ekf.validate().map_err(|source| ConfigError::Ekf { path: path.to_string(), source })?;
@@ -274,6 +278,7 @@ impl Config {
         Ok(Config {
             camera,
             pixel_sigma_px,
+            ground_sigma_m,
             ekf,
             fis,
             reconf: ReconfConfig { order, policy },

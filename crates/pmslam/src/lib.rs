@@ -14,5 +14,6 @@ pub mod config;
 pub mod dataset;
 pub mod pipeline;
 pub mod run;
+pub mod stages;
 pub mod toml_section;
 pub mod trajectory;

@@ -78,7 +78,8 @@ impl Default for CostModel {
             saliency_pixel_s: 1.5e-8,
             detection_s: 2.0e-6,
             match_pair_s: 2.0e-8,
-            ekf_flop_s: 5.0e-10,
+            // 20 updates on 1000 landmarks (2·20·2003² flops) take ~12 ms (pmslam-ekf bench)
+            ekf_flop_s: 7.5e-11,
         }
     }
 }
@@ -138,6 +139,7 @@ pub struct FrameRecord {
 pub struct Pipeline {
     camera: Camera,
     pixel_cov: Matrix2<f64>,
+    ground_var_m2: f64,
     stages: Vec<Box<dyn FeatureStage>>,
     ekf: Ekf,
     reconf: Reconfigurator,
@@ -196,6 +198,7 @@ impl Pipeline {
         Ok(Pipeline {
             camera,
             pixel_cov: Matrix2::new(var, 0.0, 0.0, var),
+            ground_var_m2: config.ground_sigma_m * config.ground_sigma_m,
             stages,
             ekf,
             reconf,
@@ -232,15 +235,26 @@ impl Pipeline {
         let mut measurements = Vec::with_capacity(tracks.len());
         let mut off_ground = 0;
         for t in &tracks {
-            match self.camera.measure(t.pixel[0], t.pixel[1], &self.pixel_cov) {
-                Ok(m) => measurements.push(Measurement {
-                    id: ((stage_index as u64) << STAGE_SHIFT) | t.id.0,
-                    p_landmark_in_rover: [m.point_in_rover.x, m.point_in_rover.y],
-                    covariance: [
-                        [m.covariance[(0, 0)], m.covariance[(0, 1)]],
-                        [m.covariance[(1, 0)], m.covariance[(1, 1)]],
-                    ],
-                }),
+            let measured = self.camera.measure(t.pixel[0], t.pixel[1], &self.pixel_cov).and_then(
+                |m| self.camera.ray_in_rover(t.pixel[0], t.pixel[1]).map(|ray| (m, ray)),
+            );
+            match measured {
+                Ok((m, ray)) => {
+                    // A height error h of the ground moves the point along the ray by
+                    // h · (d_x, d_y) / d_z (d the ray direction, d_z < 0 below the horizon).
+                    let d = ray.direction_in_rover;
+                    let g = [d.x / d.z, d.y / d.z];
+                    let c = m.covariance;
+                    let gv = self.ground_var_m2;
+                    measurements.push(Measurement {
+                        id: ((stage_index as u64) << STAGE_SHIFT) | t.id.0,
+                        p_landmark_in_rover: [m.point_in_rover.x, m.point_in_rover.y],
+                        covariance: [
+                            [c[(0, 0)] + gv * g[0] * g[0], c[(0, 1)] + gv * g[0] * g[1]],
+                            [c[(1, 0)] + gv * g[1] * g[0], c[(1, 1)] + gv * g[1] * g[1]],
+                        ],
+                    });
+                }
                 Err(_) => off_ground += 1,
             }
         }

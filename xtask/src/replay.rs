@@ -1,0 +1,319 @@
+//! `cargo xtask replay FIXTURE [--out DIR] [--config FILE] [--measured]`: the paper's
+//! experiment on a fixture. Renders the fixture if its frames are not cached, runs three
+//! variants (reconfigurable, SURF only, saliency only) with the modelled computation time
+//! (reproducible), prints a summary table and writes the paper's Figures 7-11 as SVG.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use pmslam::config::{Config, TimeSource};
+use pmslam::dataset::Dataset;
+use pmslam::pipeline::{CostModel, FrameRecord, Pipeline};
+use pmslam::run::{RunReport, pose_of, run_dataset};
+
+use crate::plot::{self, Chart, Series};
+
+struct Args {
+    fixture: PathBuf,
+    out: Option<PathBuf>,
+    config: Option<PathBuf>,
+    measured: bool,
+}
+
+fn parse(args: &[String]) -> Result<Args> {
+    let mut fixture = None;
+    let (mut out, mut config, mut measured) = (None, None, false);
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" => out = Some(PathBuf::from(it.next().context("--out needs a folder")?)),
+            "--config" => {
+                config = Some(crate::resolve(it.next().context("--config needs a file")?))
+            }
+            "--measured" => measured = true,
+            s if s.starts_with("--") => bail!("replay: unknown option `{s}`"),
+            s => fixture = Some(crate::resolve(s)),
+        }
+    }
+    let fixture = fixture
+        .context("usage: cargo xtask replay FIXTURE [--out DIR] [--config FILE] [--measured]")?;
+    Ok(Args { fixture, out, config, measured })
+}
+
+/// One variant: a name and the feature configurations it may use.
+const VARIANTS: [(&str, &[&str]); 3] = [
+    ("reconfigurable", &["surf", "saliency"]),
+    ("surf_only", &["surf"]),
+    ("saliency_only", &["saliency"]),
+];
+
+struct Variant {
+    name: &'static str,
+    report: RunReport,
+    records: Vec<FrameRecord>,
+}
+
+fn run_variant(
+    config: &Config,
+    dataset: &Dataset,
+    name: &'static str,
+    order: &[&str],
+    out: &Path,
+) -> Result<Variant> {
+    let mut cfg = config.clone();
+    cfg.reconf.order = order.iter().map(|s| (*s).to_string()).collect();
+    cfg.camera = dataset.camera_params();
+    let start = dataset.odometry().first().map(pose_of).context("the dataset has no frames")?;
+    let stages = pmslam::stages::build(&cfg.reconf.order)?;
+    let mut pipeline = Pipeline::new(&cfg, stages, start, CostModel::default())?;
+    let bar = ProgressBar::new(dataset.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>16} [{bar:40}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(name);
+    let result =
+        run_dataset(&mut pipeline, dataset, &out.join(name), |d, _| bar.set_position(d as u64));
+    bar.finish_and_clear();
+    let (report, records) = result.with_context(|| format!("variant {name}"))?;
+    Ok(Variant { name, report, records })
+}
+
+fn series(name: &str, records: &[FrameRecord], f: impl Fn(&FrameRecord) -> Option<f64>) -> Series {
+    Series {
+        name: name.to_string(),
+        points: records.iter().filter_map(|r| f(r).map(|y| (r.index as f64, y))).collect(),
+        dashed: false,
+    }
+}
+
+pub fn run(args: &[String]) -> Result<()> {
+    let args = parse(args)?;
+    let root = crate::repo_root();
+    let out = args.out.unwrap_or_else(|| {
+        let name =
+            args.fixture.file_name().map_or("fixture".into(), |n| n.to_string_lossy().into_owned());
+        root.join("target/replay").join(name)
+    });
+    let config_path = args.config.unwrap_or_else(|| root.join("configs/default.toml"));
+    let overrides = args.fixture.join("config.toml");
+    let mut config = load_config(&config_path, overrides.exists().then_some(&overrides))?;
+    config.metrics.time = if args.measured { TimeSource::Measured } else { TimeSource::Modelled };
+
+    let cache =
+        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>16} [{bar:40}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix("rendering");
+    let dataset_dir = pmslam::sim::dataset::ensure_rendered_with_progress(
+        &args.fixture,
+        &cache,
+        false,
+        &|d, n| {
+            bar.set_length(n as u64);
+            bar.set_position(d as u64);
+        },
+    )?;
+    bar.finish_and_clear();
+    let dataset = Dataset::open(&dataset_dir)?;
+    println!(
+        "fixture {} -> {} ({} frames), config {}{}",
+        args.fixture.display(),
+        dataset_dir.display(),
+        dataset.len(),
+        config_path.display(),
+        if overrides.exists() { format!(" with {}", overrides.display()) } else { String::new() }
+    );
+
+    let started = std::time::Instant::now();
+    let mut variants = Vec::new();
+    for (name, order) in VARIANTS {
+        variants.push(run_variant(&config, &dataset, name, order, &out)?);
+    }
+    let seconds = started.elapsed().as_secs_f64();
+
+    println!();
+    println!(
+        "{:<16} {:>6} {:>8} {:>10} {:>10} {:>12} {:>12} {:>10} {:>8}",
+        "variant",
+        "frames",
+        "switch",
+        "ATE rmse",
+        "final err",
+        "mean α pre",
+        "mean α post",
+        "landmarks",
+        "fps"
+    );
+    for v in &variants {
+        let r = &v.report;
+        println!(
+            "{:<16} {:>6} {:>8} {:>9.3}m {:>9.3}m {:>11.4}s {:>12} {:>10} {:>8.1}",
+            v.name,
+            r.frames,
+            r.switch_frame.map_or_else(|| "-".to_string(), |f| f.to_string()),
+            r.ate_aligned.map_or(f64::NAN, |a| a.rmse_m),
+            r.final_error_m.unwrap_or(f64::NAN),
+            r.mean_time_before_s,
+            r.mean_time_after_s.map_or_else(|| "-".to_string(), |t| format!("{t:.4}s")),
+            r.landmarks,
+            r.frames_per_s,
+        );
+    }
+    println!("three variants in {seconds:.1} s");
+
+    // The paper's claims, checked.
+    let reconf = &variants[0];
+    let surf = &variants[1];
+    match reconf.report.switch_frame {
+        None => println!(
+            "claim: the reconfiguration triggers .......... NO (confidence never fell below the threshold)"
+        ),
+        Some(f) => {
+            println!("claim: the reconfiguration triggers .......... yes, after frame {f}");
+            let after = |rs: &[FrameRecord]| -> f64 {
+                let v: Vec<f64> =
+                    rs.iter().filter(|r| r.index > f).map(|r| r.decision.time).collect();
+                v.iter().sum::<f64>() / v.len().max(1) as f64
+            };
+            let (a, b) = (after(&reconf.records), after(&surf.records));
+            let drop = 100.0 * (1.0 - a / b);
+            println!(
+                "claim: mean α after the switch falls >= 30 % vs SURF only .. {} ({a:.4} s vs {b:.4} s: {drop:.0} %)",
+                if drop >= 30.0 { "yes" } else { "NO" }
+            );
+        }
+    }
+    if let (Some(a), Some(b)) = (reconf.report.final_error_m, surf.report.final_error_m) {
+        println!(
+            "claim: the run ends with a lower error than SURF only ...... {} ({a:.3} m vs {b:.3} m)",
+            if a < b { "yes" } else { "NO" }
+        );
+    }
+
+    figures(&config, &variants, &out)?;
+    println!("outputs and figures in {}", out.display());
+    Ok(())
+}
+
+/// Merges `over` into `base`, table by table (values of `over` win).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// The configuration file, with a fixture's `config.toml` (if any) merged over it.
+fn load_config(path: &Path, overrides: Option<&PathBuf>) -> Result<Config> {
+    let Some(over_path) = overrides else { return Ok(Config::from_file(path)?) };
+    let read = |p: &Path| -> Result<toml::Table> {
+        let text =
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+        text.parse().with_context(|| format!("{}: invalid toml", p.display()))
+    };
+    let mut base = read(path)?;
+    merge(&mut base, read(over_path)?);
+    let name = format!("{} + {}", path.display(), over_path.display());
+    Ok(Config::from_toml_str(&base.to_string(), &name)?)
+}
+
+fn figures(config: &Config, variants: &[Variant], out: &Path) -> Result<()> {
+    let engine = pmslam::fuzzy::Engine::new(config.fis.clone())?;
+    let s = engine.surface(0, 1, 61, 61, 0, &[0.0, 0.0])?;
+    let def = engine.definition();
+    plot::heatmap(
+        &out.join("fig7_fis_surface.svg"),
+        "Fig. 7: FIS output surface",
+        (&def.inputs[0].name, &def.inputs[1].name),
+        &s.x,
+        &s.y,
+        &s.z,
+    )?;
+    let reconf = &variants[0].records;
+    let switch = variants[0].report.switch_frame;
+    let vlines: Vec<(f64, String)> =
+        switch.map(|f| (f as f64 + 0.5, format!("switch after frame {f}"))).into_iter().collect();
+
+    let xy = |name: &str,
+              rs: &[FrameRecord],
+              f: &dyn Fn(&FrameRecord) -> Option<(f64, f64)>,
+              dashed: bool| Series {
+        name: name.to_string(),
+        points: rs.iter().filter_map(f).collect(),
+        dashed,
+    };
+    let mut traj = vec![
+        xy("truth", reconf, &|r| r.truth.map(|t| (t.x_m, t.y_m)), false),
+        xy("planned (commanded)", reconf, &|r| Some((r.commanded.x_m, r.commanded.y_m)), true),
+    ];
+    for v in variants {
+        traj.push(xy(v.name, &v.records, &|r| Some((r.estimate.x_m, r.estimate.y_m)), false));
+    }
+    plot::line_chart(
+        &out.join("fig8_trajectory.svg"),
+        &Chart {
+            title: "Fig. 8: pose estimate vs truth and planned path",
+            x_label: "x (m)",
+            y_label: "y (m)",
+            series: traj,
+            hlines: vec![],
+            vlines: vec![],
+            equal_aspect: true,
+        },
+    )?;
+    plot::line_chart(
+        &out.join("fig9_confidence.svg"),
+        &Chart {
+            title: "Fig. 9: FIS confidence",
+            x_label: "frame",
+            y_label: "confidence",
+            series: vec![series("reconfigurable", reconf, |r| Some(r.decision.confidence))],
+            hlines: vec![(
+                config.reconf.policy.threshold,
+                format!("threshold {}", config.reconf.policy.threshold),
+            )],
+            vlines: vlines.clone(),
+            equal_aspect: false,
+        },
+    )?;
+    plot::line_chart(
+        &out.join("fig10_time.svg"),
+        &Chart {
+            title: "Fig. 10: computation time per frame (α)",
+            x_label: "frame",
+            y_label: "α (s)",
+            series: vec![
+                series("reconfigurable", reconf, |r| Some(r.decision.time)),
+                series("SURF only", &variants[1].records, |r| Some(r.decision.time)),
+            ],
+            hlines: vec![],
+            vlines: vlines.clone(),
+            equal_aspect: false,
+        },
+    )?;
+    plot::line_chart(
+        &out.join("fig11_error.svg"),
+        &Chart {
+            title: "Fig. 11: position error per frame",
+            x_label: "frame",
+            y_label: "error (m)",
+            series: vec![
+                series("reconfigurable", reconf, |r| r.true_error_m),
+                series("SURF only", &variants[1].records, |r| r.true_error_m),
+            ],
+            hlines: vec![],
+            vlines,
+            equal_aspect: false,
+        },
+    )?;
+    Ok(())
+}
