@@ -77,7 +77,8 @@ pub struct KnnParams {
     /// Candidates per track (>= 1). Default 4.
     pub k: usize,
     /// Radius around the prediction within which a detection may match, pixels (> 0).
-    /// Default 20.
+    /// Default 30 (on the simulated traverse, 2.5° and 0.22 m per frame with 4 % slip, 20 px
+    /// gave 150 id switches in 40 frames, 30 px 135, 40 px 125 at 0.3 points less agreement).
     pub gate_px: f64,
     /// Largest accepted size change between frames as `|ln(area' / area)|` (> 0). Default
     /// `ln 2` (halved or doubled).
@@ -98,7 +99,7 @@ impl Default for KnnParams {
     fn default() -> Self {
         Self {
             k: 4,
-            gate_px: 20.0,
+            gate_px: 30.0,
             max_log_area_ratio: std::f64::consts::LN_2,
             max_intensity_change: 0.25,
             appearance_weight: 0.5,

@@ -47,6 +47,12 @@ pub fn params_from_env() -> SaliencyParams {
             _ => pmslam_features::saliency::CentroidWeight::AboveThreshold,
         };
     }
+    if let Some(v) = env("SAL_STD") {
+        p.blobs.min_intensity_std = v.parse().unwrap();
+    }
+    if let Some(v) = env("SAL_GRID") {
+        p.grid_level = v.parse().unwrap();
+    }
     if env("SAL_DEC").is_some() {
         p.undecimated = false;
     }

@@ -36,6 +36,10 @@ pub struct BlobParams {
     pub max_blobs: Option<usize>,
     /// How the centroid weighs the region's pixels. Default [`CentroidWeight::AboveThreshold`].
     pub centroid: CentroidWeight,
+    /// Drop blobs whose input-intensity standard deviation (`[0, 1]` units, after the
+    /// equalisation) is below this (>= 0): a rock with its sunlit face and its shadow varies a
+    /// lot, a smooth ground patch does not. Default 0 (off).
+    pub min_intensity_std: f64,
 }
 
 /// Pixel weights of a blob's centroid.
@@ -59,6 +63,7 @@ impl Default for BlobParams {
             max_area_px: 20_000.0,
             max_blobs: None,
             centroid: CentroidWeight::AboveThreshold,
+            min_intensity_std: 0.0,
         }
     }
 }
@@ -99,6 +104,13 @@ impl BlobParams {
                 "blobs.max_area_px",
                 self.max_area_px,
                 "must be finite and >= min_area_px",
+            ));
+        }
+        if !(self.min_intensity_std.is_finite() && self.min_intensity_std >= 0.0) {
+            return Err(FeatureError::invalid(
+                "blobs.min_intensity_std",
+                self.min_intensity_std,
+                "must be finite and >= 0",
             ));
         }
         if self.max_blobs == Some(0) {
@@ -291,17 +303,11 @@ pub(crate) fn extract(
         if area < params.min_area_px || area > params.max_area_px {
             continue;
         }
-        blobs.push(statistics(
-            map,
-            intensity,
-            &mut s.pixels,
-            t,
-            params.centroid,
-            step,
-            half,
-            area,
-            full,
-        ));
+        let blob =
+            statistics(map, intensity, &mut s.pixels, t, params.centroid, step, half, area, full);
+        if blob.descriptor.intensity_std >= params.min_intensity_std {
+            blobs.push(blob);
+        }
     }
     blobs.sort_by(|a, b| {
         b.mean_saliency

@@ -124,11 +124,14 @@ pub struct SaliencyParams {
     pub weights: ChannelWeights,
     /// Map normalisation. Default [`MapNormalisation::Itti`].
     pub normalisation: MapNormalisation,
-    /// Intensity and colour levels coarser than 2 are computed without decimation, on the
-    /// level-2 grid (the "à trous" equivalent of the pyramid: the same blur, no aliasing), so
-    /// the surrounds do not jump when the scene moves by a fraction of their sample spacing.
-    /// The orientation channel keeps the decimated pyramid. Default `true`.
+    /// Intensity and colour levels coarser than `grid_level` are computed without decimation,
+    /// on the `grid_level` grid (the "à trous" equivalent of the pyramid: the same blur, no
+    /// aliasing), so the centres and surrounds do not jump when the scene moves by a fraction
+    /// of their sample spacing. The orientation channel keeps the decimated pyramid. Default
+    /// `true`.
     pub undecimated: bool,
+    /// The grid of the undecimated levels, `map_level..=2`. Default 2.
+    pub grid_level: usize,
     /// A feature map whose maximum is below this (in units of the `[0, 1]` input) is zero:
     /// rounding noise of a constant frame must not be normalised into features. Default 1e-4
     /// (a 1/255 step is 3.9e-3).
@@ -150,6 +153,7 @@ impl Default for SaliencyParams {
             weights: ChannelWeights::default(),
             normalisation: MapNormalisation::default(),
             undecimated: true,
+            grid_level: 2,
             contrast_floor: 1e-4,
             blobs: BlobParams::default(),
             parallel: true,
@@ -158,6 +162,20 @@ impl Default for SaliencyParams {
 }
 
 impl SaliencyParams {
+    /// The tuning for rendered planetary frames (measured on the `pmslam-sim` circle fixture,
+    /// `tests/saliency_sim.rs`): no equalisation (stretching the narrow range of the regolith
+    /// amplifies ground texture into blobs: precision 0.25 with histogram equalisation), a low
+    /// relative threshold (0.15 of the maximum, so rocks far from the strongest one are kept)
+    /// and blobs whose intensity varies (standard deviation >= 0.05: a rock's sunlit face and
+    /// shadow) to drop smooth ground patches. The defaults are tuned on the peers' photographs.
+    #[must_use]
+    pub fn planetary() -> Self {
+        let mut p = Self { equalisation: ContrastEqualisation::Off, ..Self::default() };
+        p.blobs.threshold = Threshold::Relative(0.15);
+        p.blobs.min_intensity_std = 0.05;
+        p
+    }
+
     /// Checks every field's range.
     ///
     /// # Errors
@@ -177,6 +195,13 @@ impl SaliencyParams {
                 "saliency.map_level",
                 self.map_level,
                 "must be in 0..=2",
+            ));
+        }
+        if self.undecimated && !(self.map_level..=CENTRE_LEVELS[0]).contains(&self.grid_level) {
+            return Err(FeatureError::invalid(
+                "saliency.grid_level",
+                self.grid_level,
+                "must be in map_level..=2",
             ));
         }
         if self.blob_level > self.map_level {
@@ -473,16 +498,16 @@ impl Saliency {
     /// Everything after level 0 of the pyramids is filled.
     fn run(&mut self, colour: bool) {
         let par = self.params.parallel;
-        let und = self.params.undecimated;
-        build_pyramid(par, und, &mut self.intensity, &mut self.tmp);
+        let (und, gl) = (self.params.undecimated, self.params.grid_level);
+        build_pyramid(par, und.then_some(gl), &mut self.intensity, &mut self.tmp);
         let orientation = self.params.weights.orientation > 0.0;
         if orientation && und {
-            self.decimated[CENTRE_LEVELS[0]].clone_from(&self.intensity[CENTRE_LEVELS[0]]);
-            build_pyramid_from(par, CENTRE_LEVELS[0], &mut self.decimated, &mut self.tmp);
+            self.decimated[gl].clone_from(&self.intensity[gl]);
+            build_pyramid_from(par, gl, &mut self.decimated, &mut self.tmp);
         }
         if colour {
-            build_pyramid(par, und, &mut self.red_green, &mut self.tmp);
-            build_pyramid(par, und, &mut self.blue_yellow, &mut self.tmp);
+            build_pyramid(par, und.then_some(gl), &mut self.red_green, &mut self.tmp);
+            build_pyramid(par, und.then_some(gl), &mut self.blue_yellow, &mut self.tmp);
         }
         // Orientation: Gabor energy on intensity levels 2..=8, one task per (angle, level).
         {
@@ -490,7 +515,7 @@ impl Saliency {
             let task = |job: &mut GaborJob| {
                 // The decimated pyramid: the filter runs on each level's own grid (an
                 // undecimated orientation channel costs 7x more for no measured gain).
-                let src = if job.level > CENTRE_LEVELS[0] {
+                let src = if und && job.level > gl {
                     &decimated[job.level]
                 } else {
                     &intensity[job.level]
@@ -528,7 +553,7 @@ impl Saliency {
                 // The grid a level's plane is sampled on (see `undecimated`).
                 let grid = |l: usize| match job.source {
                     Source::Orientation(_) => l,
-                    _ if und => l.min(CENTRE_LEVELS[0]),
+                    _ if und => l.min(gl),
                     _ => l,
                 };
                 let gc = grid(c);
@@ -647,15 +672,17 @@ fn build_pyramid_from(parallel: bool, from: usize, levels: &mut [Plane], tmp: &m
     }
 }
 
-fn build_pyramid(parallel: bool, undecimated: bool, levels: &mut [Plane], tmp: &mut Plane) {
+/// Levels `1..` from level 0; with `grid = Some(g)`, levels above `g` stay on level `g`'s grid.
+fn build_pyramid(parallel: bool, grid: Option<usize>, levels: &mut [Plane], tmp: &mut Plane) {
     for l in 1..levels.len() {
         let (lower, upper) = levels.split_at_mut(l);
-        if undecimated && l > CENTRE_LEVELS[0] {
-            // Level l on the level-2 grid: the REDUCE blur of level l - 1, whose samples
-            // would be 2^(l - 1 - 2) grid cells apart.
-            atrous(parallel, &lower[l - 1], &mut upper[0], tmp, 1 << (l - 1 - CENTRE_LEVELS[0]));
-        } else {
-            reduce(parallel, &lower[l - 1], &mut upper[0], tmp);
+        match grid {
+            // Level l on the level-g grid: the REDUCE blur of level l - 1, whose samples
+            // would be 2^(l - 1 - g) grid cells apart.
+            Some(g) if l > g => {
+                atrous(parallel, &lower[l - 1], &mut upper[0], tmp, 1 << (l - 1 - g))
+            }
+            _ => reduce(parallel, &lower[l - 1], &mut upper[0], tmp),
         }
     }
 }
@@ -833,9 +860,8 @@ mod tests {
         let mut p = SaliencyParams::default();
         p.gabor.wavelength_px = 2.0;
         check(p, "saliency.gabor.wavelength_px");
-        let mut p = SaliencyParams::default();
-        p.weights = ChannelWeights { intensity: 0.0, orientation: 0.0, colour: 1.0 };
-        check(p, "saliency.weights");
+        let weights = ChannelWeights { intensity: 0.0, orientation: 0.0, colour: 1.0 };
+        check(SaliencyParams { weights, ..SaliencyParams::default() }, "saliency.weights");
         check(
             SaliencyParams {
                 equalisation: ContrastEqualisation::Stretch {

@@ -310,10 +310,10 @@ impl Gabor {
                 }
             }
             let out = &mut dst.data[y * w..(y + 1) * w];
-            for x in 0..w {
+            for (x, o) in out.iter_mut().enumerate() {
                 let re = s.acc_re[x] - dr * s.acc_bl[x];
                 let im = s.acc_im[x] - di * s.acc_bl[x];
-                out[x] = (re * re + im * im).sqrt();
+                *o = (re * re + im * im).sqrt();
             }
         }
     }
