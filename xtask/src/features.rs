@@ -132,7 +132,14 @@ fn run_saliency(args: &Args) -> anyhow::Result<()> {
         let mut s = format!("# pmslam-features saliency {params:?} on {}\n", path.display());
         s.push_str("x,y,scale,angle,response\n");
         for b in &blobs {
-            let _ = writeln!(s, "{},{},{},-1,{:e}", b.centroid[0], b.centroid[1], b.radius_px(), b.mean_saliency);
+            let _ = writeln!(
+                s,
+                "{},{},{},-1,{:e}",
+                b.centroid[0],
+                b.centroid[1],
+                b.radius_px(),
+                b.mean_saliency
+            );
         }
         write_file(&args.out.join(format!("{stem}.kp.csv")), &s)?;
         eprintln!("{}: {} blobs", path.display(), blobs.len());
