@@ -100,10 +100,13 @@ fn run(cli: Cli) -> Result<()> {
                 .with_context(|| format!("{}: the dataset has no frames", dataset.display()))?;
             let stages = pmslam::stages::build(&cfg.reconf.order)?;
             let mut pipeline = Pipeline::new(&cfg, stages, start, CostModel::default())?;
-            let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(data.len() as u64) };
+            let bar =
+                if quiet { ProgressBar::hidden() } else { ProgressBar::new(data.len() as u64) };
             bar.set_style(
-                ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} frames {msg}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:40}] {pos}/{len} frames {msg}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             let result = run_dataset(&mut pipeline, &data, &out, |done, _| {
                 bar.set_position(done as u64);

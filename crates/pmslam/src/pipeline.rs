@@ -235,9 +235,10 @@ impl Pipeline {
         let mut measurements = Vec::with_capacity(tracks.len());
         let mut off_ground = 0;
         for t in &tracks {
-            let measured = self.camera.measure(t.pixel[0], t.pixel[1], &self.pixel_cov).and_then(
-                |m| self.camera.ray_in_rover(t.pixel[0], t.pixel[1]).map(|ray| (m, ray)),
-            );
+            let measured = self
+                .camera
+                .measure(t.pixel[0], t.pixel[1], &self.pixel_cov)
+                .and_then(|m| self.camera.ray_in_rover(t.pixel[0], t.pixel[1]).map(|ray| (m, ray)));
             match measured {
                 Ok((m, ray)) => {
                     // A height error h of the ground moves the point along the ray by

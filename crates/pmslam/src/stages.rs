@@ -16,7 +16,8 @@ pub fn build(names: &[String]) -> Result<Vec<Box<dyn FeatureStage>>, PipelineErr
         .map(|name| -> Result<Box<dyn FeatureStage>, PipelineError> {
             match name.as_str() {
                 "surf" => Ok(Box::new(
-                    SurfStage::new(SurfParams::default(), TrackerParams::default()).map_err(invalid)?,
+                    SurfStage::new(SurfParams::default(), TrackerParams::default())
+                        .map_err(invalid)?,
                 )),
                 "saliency" => Ok(Box::new(
                     SaliencyStage::new(SaliencyParams::default(), KnnParams::default())
