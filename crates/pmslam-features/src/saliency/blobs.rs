@@ -207,6 +207,10 @@ fn otsu(map: &Plane, max: f32) -> f32 {
     (best_t as f32 + 1.0) / scale
 }
 
+fn push_above(seeds: &mut Vec<(u32, f32)>, map: &Plane, t: f32) {
+    seeds.extend(map.data.iter().enumerate().filter(|(_, v)| **v > t).map(|(p, _)| (p as u32, t)));
+}
+
 /// `true` when no 8-neighbour of `(x, y)` is larger.
 fn is_local_max(map: &Plane, x: usize, y: usize) -> bool {
     let (w, h) = (map.w, map.h);
@@ -248,11 +252,9 @@ pub(crate) fn extract(
     // Seeds in the order they claim pixels, each with the level its region is cut at.
     s.seeds.clear();
     match params.threshold {
-        Threshold::Relative(f) => s.seeds.extend((0..(w * h) as u32).map(|p| (p, f * max))),
-        Threshold::Otsu => {
-            let t = otsu(map, max);
-            s.seeds.extend((0..(w * h) as u32).map(|p| (p, t)));
-        }
+        // A global cut: only the pixels above it can start a region.
+        Threshold::Relative(f) => push_above(&mut s.seeds, map, f * max),
+        Threshold::Otsu => push_above(&mut s.seeds, map, otsu(map, max)),
         Threshold::Peak { fraction, min_peak } => {
             let floor = min_peak * max;
             for y in 0..h {

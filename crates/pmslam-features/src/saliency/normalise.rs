@@ -66,34 +66,32 @@ pub(crate) fn itti_normalise(map: &mut Plane, floor: f32) {
 /// Calls `f(v)` for every pixel `>= threshold` that no 8-neighbour exceeds.
 fn for_each_local_max(map: &Plane, threshold: f32, mut f: impl FnMut(f32)) {
     let (w, h) = (map.w, map.h);
+    if w == 0 || h == 0 {
+        return;
+    }
     let d = &map.data;
+    // Horizontal 3-max of every row (borders: the pixels that exist), so a pixel's 8-neighbour
+    // maximum is max(hmax above, hmax below, left, right): branch-free inner loops.
+    let mut hmax = vec![f32::NEG_INFINITY; w * h];
     for y in 0..h {
-        let interior_row = y > 0 && y + 1 < h;
+        let (row, out) = (&d[y * w..(y + 1) * w], &mut hmax[y * w..(y + 1) * w]);
         for x in 0..w {
-            let v = d[y * w + x];
-            if v < threshold {
-                continue;
-            }
-            let is_max = if interior_row && x > 0 && x + 1 < w {
-                let (up, mid, down) = ((y - 1) * w + x, y * w + x, (y + 1) * w + x);
-                d[up - 1] <= v
-                    && d[up] <= v
-                    && d[up + 1] <= v
-                    && d[mid - 1] <= v
-                    && d[mid + 1] <= v
-                    && d[down - 1] <= v
-                    && d[down] <= v
-                    && d[down + 1] <= v
-            } else {
-                let mut m = true;
-                for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-                    for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
-                        m &= d[yy * w + xx] <= v;
-                    }
-                }
-                m
-            };
-            if is_max {
+            let l = if x > 0 { row[x - 1] } else { f32::NEG_INFINITY };
+            let r = if x + 1 < w { row[x + 1] } else { f32::NEG_INFINITY };
+            out[x] = l.max(row[x]).max(r);
+        }
+    }
+    let none = vec![f32::NEG_INFINITY; w];
+    for y in 0..h {
+        let row = &d[y * w..(y + 1) * w];
+        let up = if y > 0 { &hmax[(y - 1) * w..y * w] } else { &none[..] };
+        let down = if y + 1 < h { &hmax[(y + 1) * w..(y + 2) * w] } else { &none[..] };
+        for x in 0..w {
+            let v = row[x];
+            let l = if x > 0 { row[x - 1] } else { f32::NEG_INFINITY };
+            let r = if x + 1 < w { row[x + 1] } else { f32::NEG_INFINITY };
+            let m = up[x].max(down[x]).max(l).max(r);
+            if v >= threshold && v >= m {
                 f(v);
             }
         }
