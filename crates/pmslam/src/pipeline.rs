@@ -415,7 +415,7 @@ mod tests {
         let mk = |name| -> Box<dyn FeatureStage> {
             Box::new(Oracle {
                 name,
-                camera: camera.clone(),
+                camera,
                 landmarks: landmarks.clone(),
                 truth: truth.clone(),
                 frame: 0,
