@@ -47,6 +47,9 @@ pub fn params_from_env() -> SaliencyParams {
             _ => pmslam_features::saliency::CentroidWeight::AboveThreshold,
         };
     }
+    if let Some(v) = env("SAL_MAX") {
+        p.blobs.max_blobs = Some(v.parse().unwrap());
+    }
     if let Some(v) = env("SAL_STD") {
         p.blobs.min_intensity_std = v.parse().unwrap();
     }

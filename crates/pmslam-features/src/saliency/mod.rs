@@ -22,8 +22,14 @@
 //! Blobs ([`Blob`], [`BlobParams`]): the saliency map, resampled to `blob_level`, thresholded
 //! (relative to its maximum, or Otsu), cut into 8-connected components, filtered by area.
 //!
-//! [`SaliencyStage`] adds the k-NN tracker ([`KnnTracker`](crate::knn::KnnTracker)) and is the
+//! [`SaliencyStage`] adds the k-NN tracker ([`KnnTracker`]) and is the
 //! configuration's [`FeatureStage`].
+//!
+//! Two tunings: [`SaliencyParams::default`] (histogram equalisation, blobs above 0.4 of the
+//! maximum: the best repeatability on the peers' photographs) and [`SaliencyParams::planetary`]
+//! (no equalisation, a lower cut and an intensity-variation filter: rocks on rendered
+//! regolith, `tests/saliency_sim.rs`). Both use the intensity channel only by default (see
+//! [`ChannelWeights::orientation`]).
 //!
 //! ```
 //! use pmslam_features::saliency::{Saliency, SaliencyParams};
@@ -844,6 +850,34 @@ mod tests {
             "{:?}",
             blobs[0]
         );
+    }
+
+    #[test]
+    fn the_stage_keeps_ids_through_the_feature_stage_trait() {
+        // Two rocks; the second frame is shifted 6 px right, which the prediction knows.
+        let frame = |dx: f32| {
+            GrayImage::from_fn(160, 120, |x, y| {
+                let (xf, yf) = (x as f32 - dx, y as f32);
+                let rock = |cx: f32, cy: f32| (xf - cx).powi(2) + (yf - cy).powi(2) < 64.0;
+                image::Luma([if rock(50.0, 60.0) || rock(110.0, 50.0) { 200 } else { 70 }])
+            })
+        };
+        let knn = KnnParams { confirm_after: 1, ..KnnParams::default() };
+        let mut stage = SaliencyStage::new(SaliencyParams::default(), knn).unwrap();
+        let first = stage.step(&frame(0.0));
+        assert_eq!(first.len(), 2, "{:?}", stage.last_detections());
+        let second = stage.step_with(&frame(6.0), &Prediction::Offset([6.0, 0.0]));
+        assert_eq!(
+            first.iter().map(|f| f.id).collect::<Vec<_>>(),
+            second.iter().map(|f| f.id).collect::<Vec<_>>()
+        );
+        // The reported pixel is the ground contact: below the blob's centroid.
+        let d = &stage.last_detections()[0];
+        assert!(second.iter().any(|f| f.pixel[1] > d.y));
+        let mut boxed: Box<dyn FeatureStage> = Box::new(stage);
+        boxed.reset();
+        assert_eq!(boxed.name(), "saliency");
+        assert!(boxed.step(&frame(0.0)).iter().all(|f| f.id.0 >= 2), "ids are never reused");
     }
 
     #[test]
