@@ -74,6 +74,8 @@ pub const ORIENTATIONS_DEG: [f64; 4] = [0.0, 45.0, 90.0, 135.0];
 /// Frames narrower or lower than this give no map (level 4, the coarsest centre, would be a
 /// single pixel).
 pub const MIN_SIDE_PX: u32 = 16;
+/// Pixels per task of the parallel histogram.
+const LUT_PAR_CHUNK: usize = 1 << 16;
 
 /// The Gabor filter of the orientation channel, in pixels of the pyramid level it runs on.
 #[derive(Debug, Clone, PartialEq)]
@@ -406,9 +408,13 @@ impl Saliency {
         let lut = self.lut(frame.as_raw());
         let base = &mut self.intensity[0];
         base.reset(w as usize, h as usize);
-        for (d, &v) in base.data.iter_mut().zip(frame.as_raw()) {
-            *d = lut[usize::from(v)];
-        }
+        let raw = frame.as_raw();
+        plane::for_rows(self.params.parallel, &mut base.data, w as usize, |y, row| {
+            let src = &raw[y * row.len()..(y + 1) * row.len()];
+            for (d, &v) in row.iter_mut().zip(src) {
+                *d = lut[usize::from(v)];
+            }
+        });
         self.run(false);
         true
     }
@@ -494,10 +500,27 @@ impl Saliency {
     }
 
     fn lut(&self, pixels: &[u8]) -> [f32; 256] {
-        let mut hist = [0u32; 256];
-        for &v in pixels {
-            hist[usize::from(v)] += 1;
-        }
+        let count = |chunk: &[u8]| {
+            let mut hist = [0u32; 256];
+            for &v in chunk {
+                hist[usize::from(v)] += 1;
+            }
+            hist
+        };
+        // Integer counts: the sum over chunks is exact in any order.
+        let hist = if self.params.parallel && pixels.len() >= LUT_PAR_CHUNK {
+            pixels.par_chunks(LUT_PAR_CHUNK).map(count).reduce(
+                || [0u32; 256],
+                |mut a, b| {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        *x += y;
+                    }
+                    a
+                },
+            )
+        } else {
+            count(pixels)
+        };
         equalisation_lut(self.params.equalisation, &hist)
     }
 
