@@ -1,5 +1,7 @@
 //! Blobs from a saliency map: threshold, 8-connected components, per-component statistics.
 
+use rayon::prelude::*;
+
 use super::plane::Plane;
 use crate::FeatureError;
 
@@ -236,6 +238,9 @@ pub(crate) struct BlobScratch {
 
 /// Blobs of `map` (pyramid level `level`, so a map pixel is `2^level` full-resolution pixels
 /// wide); `intensity` is the input at the same level; `full` the full-resolution size.
+/// `parallel`: with a global threshold, label two bands of rows on two rayon tasks and join
+/// the components that touch across the seam (the same components, hence the same blobs, as
+/// one sequential pass).
 pub(crate) fn extract(
     map: &Plane,
     intensity: &Plane,
@@ -243,11 +248,23 @@ pub(crate) fn extract(
     full: (usize, usize),
     params: &BlobParams,
     s: &mut BlobScratch,
+    parallel: bool,
 ) -> Vec<Blob> {
     let (w, h) = (map.w, map.h);
     let max = map.max();
     if w == 0 || h == 0 || !(max.is_finite() && max > 0.0) || intensity.w != w || intensity.h != h {
         return Vec::new();
+    }
+    let global = match params.threshold {
+        Threshold::Relative(f) => Some(f * max),
+        Threshold::Otsu => Some(otsu(map, max)),
+        Threshold::Peak { .. } => None,
+    };
+    if let Some(t) = global
+        && parallel
+        && h >= 2 * MIN_BAND_ROWS
+    {
+        return extract_banded(map, intensity, level, full, params, t);
     }
     // Seeds in the order they claim pixels, each with the level its region is cut at.
     s.seeds.clear();
@@ -311,15 +328,119 @@ pub(crate) fn extract(
             blobs.push(blob);
         }
     }
+    sort_blobs(&mut blobs, params);
+    blobs
+}
+
+/// Rows per band below which the banded labelling is not worth a task.
+const MIN_BAND_ROWS: usize = 32;
+
+/// Strongest first; position, then area, break ties, so the order does not depend on how
+/// the components were found.
+fn sort_blobs(blobs: &mut Vec<Blob>, params: &BlobParams) {
     blobs.sort_by(|a, b| {
         b.mean_saliency
             .total_cmp(&a.mean_saliency)
             .then(a.centroid[1].total_cmp(&b.centroid[1]))
             .then(a.centroid[0].total_cmp(&b.centroid[0]))
+            .then(a.area_px.total_cmp(&b.area_px))
     });
     if let Some(n) = params.max_blobs {
         blobs.truncate(n);
     }
+}
+
+/// One band's components: labels of rows `y0..y1` (0 = background, else component + 1) and
+/// each component's pixels (indices into the whole map).
+fn label_band(map: &Plane, t: f32, y0: usize, y1: usize) -> (Vec<u32>, Vec<Vec<u32>>) {
+    let w = map.w;
+    let mut labels = vec![0u32; w * (y1 - y0)];
+    let mut comps: Vec<Vec<u32>> = Vec::new();
+    let mut stack = Vec::new();
+    for start in y0 * w..y1 * w {
+        if labels[start - y0 * w] != 0 || map.data[start] <= t {
+            continue;
+        }
+        let id = comps.len() as u32 + 1;
+        let mut pixels = Vec::new();
+        labels[start - y0 * w] = id;
+        stack.push(start as u32);
+        while let Some(p) = stack.pop() {
+            pixels.push(p);
+            let (x, y) = ((p as usize) % w, (p as usize) / w);
+            for yy in y.saturating_sub(1).max(y0)..=(y + 1).min(y1 - 1) {
+                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                    let q = yy * w + xx;
+                    if labels[q - y0 * w] == 0 && map.data[q] > t {
+                        labels[q - y0 * w] = id;
+                        stack.push(q as u32);
+                    }
+                }
+            }
+        }
+        comps.push(pixels);
+    }
+    (labels, comps)
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// [`extract`] with a global threshold `t`, two bands labelled in parallel.
+fn extract_banded(
+    map: &Plane,
+    intensity: &Plane,
+    level: usize,
+    full: (usize, usize),
+    params: &BlobParams,
+    t: f32,
+) -> Vec<Blob> {
+    let (w, h) = (map.w, map.h);
+    let mid = h / 2;
+    let ((top_labels, top), (bottom_labels, bottom)) =
+        rayon::join(|| label_band(map, t, 0, mid), || label_band(map, t, mid, h));
+    let n_top = top.len();
+    let mut parent: Vec<usize> = (0..n_top + bottom.len()).collect();
+    // Join components 8-connected across the seam (rows mid - 1 and mid).
+    let above = &top_labels[(mid - 1) * w..mid * w];
+    let below = &bottom_labels[..w];
+    for (x, &b) in below.iter().enumerate() {
+        if b == 0 {
+            continue;
+        }
+        let neighbours = &above[x.saturating_sub(1)..=(x + 1).min(w - 1)];
+        for &a in neighbours.iter().filter(|&&a| a != 0) {
+            let (ra, rb) =
+                (find(&mut parent, a as usize - 1), find(&mut parent, n_top + b as usize - 1));
+            let (lo, hi) = (ra.min(rb), ra.max(rb));
+            parent[hi] = lo;
+        }
+    }
+    let mut groups: Vec<Vec<u32>> = vec![Vec::new(); parent.len()];
+    for (i, pixels) in top.into_iter().chain(bottom).enumerate() {
+        let r = find(&mut parent, i);
+        groups[r].extend(pixels);
+    }
+    let step = (1usize << level) as f64;
+    let (half, pixel_area) = (step / 2.0, step * step);
+    let mut blobs: Vec<Blob> = groups
+        .into_par_iter()
+        .filter_map(|mut pixels| {
+            let area = pixels.len() as f64 * pixel_area;
+            if pixels.is_empty() || area < params.min_area_px || area > params.max_area_px {
+                return None;
+            }
+            let blob =
+                statistics(map, intensity, &mut pixels, t, params.centroid, step, half, area, full);
+            (blob.descriptor.intensity_std >= params.min_intensity_std).then_some(blob)
+        })
+        .collect();
+    sort_blobs(&mut blobs, params);
     blobs
 }
 
@@ -440,7 +561,8 @@ mod tests {
                 |x, y| if (10..15).contains(&x) && (20..24).contains(&y) { 1.0 } else { 0.0 },
             );
         let inten = plane(40, 40, |_, _| 0.5);
-        let blobs = extract(&map, &inten, 0, (40, 40), &params(1.0), &mut BlobScratch::default());
+        let blobs =
+            extract(&map, &inten, 0, (40, 40), &params(1.0), &mut BlobScratch::default(), false);
         assert_eq!(blobs.len(), 1);
         let b = &blobs[0];
         assert_eq!(b.centroid, [12.0, 21.5]);
@@ -453,7 +575,9 @@ mod tests {
         // 16/12, elongation sqrt(25/16) = 1.25.
         assert!((b.descriptor.elongation - 1.25).abs() < 1e-12);
         // At level 2 the same block stands for 16x the area, coordinates times 4.
-        let b2 = extract(&map, &inten, 2, (160, 160), &params(1.0), &mut BlobScratch::default())[0];
+        let b2 =
+            extract(&map, &inten, 2, (160, 160), &params(1.0), &mut BlobScratch::default(), false)
+                [0];
         assert_eq!((b2.centroid, b2.area_px), ([48.0, 86.0], 320.0));
         assert_eq!(b2.bbox, [38.0, 78.0, 58.0, 94.0]);
     }
@@ -466,11 +590,33 @@ mod tests {
             if (x, y) == (2, 2) || (x, y) == (3, 3) || (x, y) == (7, 7) { 1.0 } else { 0.0 }
         });
         let inten = plane(10, 10, |_, _| 0.0);
-        let blobs = extract(&map, &inten, 0, (10, 10), &params(2.0), &mut BlobScratch::default());
+        let blobs =
+            extract(&map, &inten, 0, (10, 10), &params(2.0), &mut BlobScratch::default(), false);
         assert_eq!(blobs.len(), 1);
         assert_eq!(blobs[0].centroid, [2.5, 2.5]);
         let p = BlobParams { max_area_px: 1.5, ..params(1.0) };
-        assert_eq!(extract(&map, &inten, 0, (10, 10), &p, &mut BlobScratch::default()).len(), 1);
+        assert_eq!(
+            extract(&map, &inten, 0, (10, 10), &p, &mut BlobScratch::default(), false).len(),
+            1
+        );
+    }
+
+    #[test]
+    fn banded_labelling_gives_the_blobs_of_one_pass() {
+        // Blobs crossing the seam (row 50 of 100), diagonal links across it, many sizes.
+        let map = plane(90, 100, |x, y| {
+            let v = ((x * 7 + y * 13) % 17) as f32 / 17.0;
+            let ring = ((x as f32 - 45.0).hypot(y as f32 - 50.0) - 20.0).abs() < 1.5;
+            if ring { 1.0 } else { v * v }
+        });
+        let inten = plane(90, 100, |x, y| ((x + y) % 5) as f32 / 5.0);
+        for threshold in [Threshold::Relative(0.5), Threshold::Relative(0.8), Threshold::Otsu] {
+            let p = BlobParams { threshold, ..params(1.0) };
+            let one = extract(&map, &inten, 1, (180, 200), &p, &mut BlobScratch::default(), false);
+            let two = extract(&map, &inten, 1, (180, 200), &p, &mut BlobScratch::default(), true);
+            assert!(one.len() > 3, "{}", one.len());
+            assert_eq!(one, two, "{threshold:?}");
+        }
     }
 
     #[test]

@@ -490,6 +490,7 @@ impl Saliency {
             self.full,
             &self.params.blobs,
             &mut self.blob_scratch,
+            self.params.parallel,
         )
     }
 
