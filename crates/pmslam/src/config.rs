@@ -416,9 +416,14 @@ mod tests {
         );
         refused("[camera]", "[cammera]\n[camera]", "c.toml: cammera: unknown section");
         refused(
-            "[camera]",
-            "[measurement]\npixel_sigma_px = 0\n[camera]",
+            "pixel_sigma_px = 1.0",
+            "pixel_sigma_px = 0",
             "measurement.pixel_sigma_px: must be > 0",
+        );
+        refused(
+            "ground_sigma_m = 0.05",
+            "ground_sigma_m = -1",
+            "measurement.ground_sigma_m: must be in [0, 10], found -1",
         );
         refused("[fis]", "[fiss]", "fiss: unknown section");
     }

@@ -394,8 +394,10 @@ mod tests {
 
     #[test]
     fn with_perfect_tracks_the_filter_follows_the_true_path_not_the_command() {
-        let cfg =
+        let mut cfg =
             config("[metrics]\ntime_source = \"modelled\"\nerror_source = \"ground_truth\"\n");
+        // The oracle's points lie exactly on the flat ground: no relief error to model.
+        cfg.ground_sigma_m = 0.0;
         let camera = Camera::new(cfg.camera).unwrap();
         // A 10 m circle; the truth slips 2 % short of the command.
         let n = 60;
