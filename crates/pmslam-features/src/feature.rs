@@ -86,6 +86,18 @@ pub trait FeatureStage: std::fmt::Debug + Send {
     /// and returns the confirmed tracks observed in this frame.
     fn step(&mut self, frame: &GrayImage) -> Vec<TrackedFeature>;
 
+    /// [`FeatureStage::step`] with a prediction of where each pixel of the previous frame
+    /// appears in this one (from the rover's odometry). Stages that track by position (the
+    /// saliency blobs' k-NN tracker) use it; the default ignores it.
+    fn step_predicted(
+        &mut self,
+        frame: &GrayImage,
+        prediction: &crate::knn::Prediction<'_>,
+    ) -> Vec<TrackedFeature> {
+        let _ = prediction;
+        self.step(frame)
+    }
+
     /// The detections of the last [`FeatureStage::step`] (for display and logs).
     fn last_detections(&self) -> &[Detection];
 

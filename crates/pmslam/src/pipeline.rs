@@ -20,6 +20,7 @@ use crate::depth::{Camera, DepthError};
 use crate::ekf::model::wrap_angle;
 use crate::ekf::{Ekf, EkfError, FrameReport, Measurement, Odometry, Pose2};
 use crate::features::FeatureStage;
+use crate::features::knn::Prediction;
 use crate::fuzzy::Engine;
 use crate::reconf::{Action, Decision, ReconfError, Reconfigurator};
 
@@ -228,9 +229,25 @@ impl Pipeline {
             return Err(PipelineError::NoGroundTruth(frame));
         }
         let stage_index = self.reconf.current();
+        let odometry = match self.previous_commanded {
+            Some(prev) => increment(prev, input.commanded),
+            None => Odometry { forward_m: 0.0, left_m: 0.0, turn_rad: 0.0 },
+        };
         let started = Instant::now();
+        // Where a pixel of the previous frame should appear now: to the ground (Direct Depth),
+        // through the commanded motion, back into the image.
+        let camera = self.camera;
+        let (s, c) = odometry.turn_rad.sin_cos();
+        let predict = move |p: [f64; 2]| -> Option<[f64; 2]> {
+            let g = camera.pixel_to_ground(p[0], p[1]).ok()?;
+            let (dx, dy) = (g.x - odometry.forward_m, g.y - odometry.left_m);
+            camera.ground_to_pixel(&crate::depth::nalgebra::Point2::new(
+                c * dx + s * dy,
+                -s * dx + c * dy,
+            ))
+        };
         let stage = &mut self.stages[stage_index];
-        let tracks = stage.step(input.image);
+        let tracks = stage.step_predicted(input.image, &Prediction::Map(&predict));
         let detections = stage.last_detections().len();
         let mut measurements = Vec::with_capacity(tracks.len());
         let mut off_ground = 0;
@@ -259,10 +276,6 @@ impl Pipeline {
                 Err(_) => off_ground += 1,
             }
         }
-        let odometry = match self.previous_commanded {
-            Some(prev) => increment(prev, input.commanded),
-            None => Odometry { forward_m: 0.0, left_m: 0.0, turn_rad: 0.0 },
-        };
         let state_dim = self.ekf.state_dim() as f64;
         let report = self
             .ekf

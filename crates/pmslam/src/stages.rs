@@ -1,5 +1,6 @@
-//! The feature configurations by name: `surf` (SURF + descriptor tracker) and `saliency`
-//! (Itti–Koch–Niebur blobs + k-NN tracker), with their crates' default parameters.
+//! The feature configurations by name: `surf` (SURF + descriptor tracker, default
+//! parameters) and `saliency` (Itti–Koch–Niebur blobs with the crate's `planetary` tuning,
+//! measured on simulated regolith, + the k-NN tracker).
 
 use crate::features::FeatureStage;
 use crate::features::knn::KnnParams;
@@ -20,7 +21,7 @@ pub fn build(names: &[String]) -> Result<Vec<Box<dyn FeatureStage>>, PipelineErr
                         .map_err(invalid)?,
                 )),
                 "saliency" => Ok(Box::new(
-                    SaliencyStage::new(SaliencyParams::default(), KnnParams::default())
+                    SaliencyStage::new(SaliencyParams::planetary(), KnnParams::default())
                         .map_err(invalid)?,
                 )),
                 other => Err(PipelineError::Stages(format!(

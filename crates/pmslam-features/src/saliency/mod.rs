@@ -797,6 +797,14 @@ impl FeatureStage for SaliencyStage {
         self.step_with(frame, &Prediction::Static)
     }
 
+    fn step_predicted(
+        &mut self,
+        frame: &GrayImage,
+        prediction: &Prediction<'_>,
+    ) -> Vec<TrackedFeature> {
+        self.step_with(frame, prediction)
+    }
+
     fn last_detections(&self) -> &[Detection] {
         &self.last
     }
