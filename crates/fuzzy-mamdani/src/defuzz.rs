@@ -317,11 +317,8 @@ impl Set<'_> {
                 }
                 let floor = ymax * (1.0 - 1e-12);
                 let mut m = MaxSet::new();
-                self.pieces(cand, lines, |x0, y0, x1, y1| match (y0 >= floor, y1 >= floor) {
-                    (true, true) => m.segment(x0, x1),
-                    (true, false) => m.point(x0),
-                    (false, true) => m.point(x1),
-                    (false, false) => {}
+                self.pieces(cand, lines, |x0, y0, x1, y1| {
+                    m.piece(x0, y0 >= floor, x1, y1 >= floor);
                 });
                 Some(m.pick(d))
             }
@@ -454,12 +451,7 @@ impl Set<'_> {
                     let h = (iv[1] - iv[0]) / SAMPLES as f64;
                     for i in 0..SAMPLES {
                         let (x0, x1) = (iv[0] + h * i as f64, iv[0] + h * (i + 1) as f64);
-                        match (self.mu(x0) >= floor, self.mu(x1) >= floor) {
-                            (true, true) => m.segment(x0, x1),
-                            (true, false) => m.point(x0),
-                            (false, true) => m.point(x1),
-                            (false, false) => {}
-                        }
+                        m.piece(x0, self.mu(x0) >= floor, x1, self.mu(x1) >= floor);
                     }
                 }
                 Some(m.pick(d))
@@ -618,6 +610,17 @@ impl MaxSet {
             points: 0,
             point_sum: 0.0,
             last_point: f64::NAN,
+        }
+    }
+
+    /// A linear piece from `x0` to `x1`, with whether each end is at the maximum: both, a
+    /// plateau; one, a peak at that end.
+    fn piece(&mut self, x0: f64, max0: bool, x1: f64, max1: bool) {
+        match (max0, max1) {
+            (true, true) => self.segment(x0, x1),
+            (true, false) => self.point(x0),
+            (false, true) => self.point(x1),
+            (false, false) => {}
         }
     }
 
