@@ -29,6 +29,9 @@ commands:
   replay FIXTURE [--out DIR] [--config FILE] [--measured]
         the paper's experiment: render FIXTURE if needed, run it reconfigurable,
         SURF only and saliency only, print a summary and write Figures 7-11 (SVG)
+  bless FIXTURE
+        replay FIXTURE and store its trajectories and per-frame logs in
+        FIXTURE/expected/, which the regression test compares with
 ";
 
 /// The repository root (xtask lives one level below it).
@@ -171,6 +174,7 @@ fn run(args: &[String]) -> Result<()> {
         "render" => render::run(rest),
         "features" => features::run(rest),
         "replay" => replay::run(rest),
+        "bless" => replay::bless(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use pmslam::config::{Config, TimeSource};
+use pmslam::config::Config;
 use pmslam::dataset::Dataset;
-use pmslam::pipeline::{CostModel, FrameRecord, Pipeline};
-use pmslam::run::{RunReport, pose_of, run_dataset};
+use pmslam::pipeline::FrameRecord;
+use pmslam::replay::{self, VARIANTS, Variant};
 
 use crate::plot::{self, Chart, Series};
 
@@ -41,43 +41,22 @@ fn parse(args: &[String]) -> Result<Args> {
     Ok(Args { fixture, out, config, measured })
 }
 
-/// One variant: a name and the feature configurations it may use.
-const VARIANTS: [(&str, &[&str]); 3] = [
-    ("reconfigurable", &["surf", "saliency"]),
-    ("surf_only", &["surf"]),
-    ("saliency_only", &["saliency"]),
-];
-
-struct Variant {
-    name: &'static str,
-    report: RunReport,
-    records: Vec<FrameRecord>,
-}
-
 fn run_variant(
     config: &Config,
     dataset: &Dataset,
-    name: &'static str,
-    order: &[&str],
+    variant: (&'static str, &[&str]),
     out: &Path,
 ) -> Result<Variant> {
-    let mut cfg = config.clone();
-    cfg.reconf.order = order.iter().map(|s| (*s).to_string()).collect();
-    cfg.camera = dataset.camera_params();
-    let start = dataset.odometry().first().map(pose_of).context("the dataset has no frames")?;
-    let stages = pmslam::stages::build(&cfg.reconf.order)?;
-    let mut pipeline = Pipeline::new(&cfg, stages, start, CostModel::default())?;
     let bar = ProgressBar::new(dataset.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix:>16} [{bar:40}] {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_prefix(name);
+    bar.set_prefix(variant.0);
     let result =
-        run_dataset(&mut pipeline, dataset, &out.join(name), |d, _| bar.set_position(d as u64));
+        replay::run_variant(config, dataset, variant, out, |d, _| bar.set_position(d as u64));
     bar.finish_and_clear();
-    let (report, records) = result.with_context(|| format!("variant {name}"))?;
-    Ok(Variant { name, report, records })
+    Ok(result?)
 }
 
 fn series(name: &str, records: &[FrameRecord], f: impl Fn(&FrameRecord) -> Option<f64>) -> Series {
@@ -88,7 +67,19 @@ fn series(name: &str, records: &[FrameRecord], f: impl Fn(&FrameRecord) -> Optio
     }
 }
 
+/// `cargo xtask replay`.
 pub fn run(args: &[String]) -> Result<()> {
+    replay(args, false)
+}
+
+/// `cargo xtask bless FIXTURE`: replays the fixture and stores each variant's trajectory and
+/// per-frame log under `FIXTURE/expected/<variant>/`, which the regression test compares
+/// with. The only way those files change.
+pub fn bless(args: &[String]) -> Result<()> {
+    replay(args, true)
+}
+
+fn replay(args: &[String], bless: bool) -> Result<()> {
     let args = parse(args)?;
     let root = crate::repo_root();
     let out = args.out.unwrap_or_else(|| {
@@ -98,8 +89,7 @@ pub fn run(args: &[String]) -> Result<()> {
     });
     let config_path = args.config.unwrap_or_else(|| root.join("configs/default.toml"));
     let overrides = args.fixture.join("config.toml");
-    let mut config = load_config(&config_path, overrides.exists().then_some(&overrides))?;
-    config.metrics.time = if args.measured { TimeSource::Measured } else { TimeSource::Modelled };
+    let config = replay::fixture_config(&config_path, &args.fixture, args.measured)?;
 
     let cache =
         std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
@@ -131,8 +121,8 @@ pub fn run(args: &[String]) -> Result<()> {
 
     let started = std::time::Instant::now();
     let mut variants = Vec::new();
-    for (name, order) in VARIANTS {
-        variants.push(run_variant(&config, &dataset, name, order, &out)?);
+    for variant in VARIANTS {
+        variants.push(run_variant(&config, &dataset, variant, &out)?);
     }
     let seconds = started.elapsed().as_secs_f64();
 
@@ -197,33 +187,19 @@ pub fn run(args: &[String]) -> Result<()> {
 
     figures(&config, &variants, &out)?;
     println!("outputs and figures in {}", out.display());
-    Ok(())
-}
-
-/// Merges `over` into `base`, table by table (values of `over` win).
-fn merge(base: &mut toml::Table, over: toml::Table) {
-    for (k, v) in over {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
-            (_, v) => {
-                base.insert(k, v);
+    if bless {
+        for v in &variants {
+            let dir = args.fixture.join("expected").join(v.name);
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            for file in replay::COMPARED_FILES {
+                let (from, to) = (out.join(v.name).join(file), dir.join(file));
+                std::fs::copy(&from, &to)
+                    .with_context(|| format!("copying {} to {}", from.display(), to.display()))?;
             }
         }
+        println!("blessed: {}", args.fixture.join("expected").display());
     }
-}
-
-/// The configuration file, with a fixture's `config.toml` (if any) merged over it.
-fn load_config(path: &Path, overrides: Option<&PathBuf>) -> Result<Config> {
-    let Some(over_path) = overrides else { return Ok(Config::from_file(path)?) };
-    let read = |p: &Path| -> Result<toml::Table> {
-        let text =
-            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-        text.parse().with_context(|| format!("{}: invalid toml", p.display()))
-    };
-    let mut base = read(path)?;
-    merge(&mut base, read(over_path)?);
-    let name = format!("{} + {}", path.display(), over_path.display());
-    Ok(Config::from_toml_str(&base.to_string(), &name)?)
+    Ok(())
 }
 
 fn figures(config: &Config, variants: &[Variant], out: &Path) -> Result<()> {

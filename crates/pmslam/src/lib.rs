@@ -13,6 +13,7 @@ pub use pmslam_sim as sim;
 pub mod config;
 pub mod dataset;
 pub mod pipeline;
+pub mod replay;
 pub mod run;
 pub mod stages;
 pub mod toml_section;
