@@ -537,14 +537,7 @@ mod tests {
     use super::*;
 
     fn plane(w: usize, h: usize, f: impl Fn(usize, usize) -> f32) -> Plane {
-        let mut p = Plane::default();
-        p.reset(w, h);
-        for y in 0..h {
-            for x in 0..w {
-                p.data[y * w + x] = f(x, y);
-            }
-        }
-        p
+        Plane::from_fn(w, h, f)
     }
 
     fn params(min_area_px: f64) -> BlobParams {

@@ -27,6 +27,19 @@ pub(crate) struct Plane {
 }
 
 impl Plane {
+    /// A `w` × `h` plane with `f(x, y)` at each pixel (tests build inputs this way).
+    #[cfg(test)]
+    pub(crate) fn from_fn(w: usize, h: usize, f: impl Fn(usize, usize) -> f32) -> Plane {
+        let mut p = Plane::default();
+        p.reset(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                p.data[y * w + x] = f(x, y);
+            }
+        }
+        p
+    }
+
     /// Resizes to `w x h` and fills with zeros, keeping the allocation.
     pub fn reset(&mut self, w: usize, h: usize) {
         self.w = w;
@@ -336,14 +349,7 @@ mod tests {
     use super::*;
 
     fn plane(w: usize, h: usize, f: impl Fn(usize, usize) -> f32) -> Plane {
-        let mut p = Plane::default();
-        p.reset(w, h);
-        for y in 0..h {
-            for x in 0..w {
-                p.data[y * w + x] = f(x, y);
-            }
-        }
-        p
+        Plane::from_fn(w, h, f)
     }
 
     #[test]
