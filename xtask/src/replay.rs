@@ -41,18 +41,24 @@ fn parse(args: &[String]) -> Result<Args> {
     Ok(Args { fixture, out, config, measured })
 }
 
+/// A progress bar labelled `prefix` (the replay's steps line up under each other).
+fn progress(prefix: &'static str, len: usize) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>16} [{bar:40}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(prefix);
+    bar
+}
+
 fn run_variant(
     config: &Config,
     dataset: &Dataset,
     variant: (&'static str, &[&str]),
     out: &Path,
 ) -> Result<Variant> {
-    let bar = ProgressBar::new(dataset.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{prefix:>16} [{bar:40}] {pos}/{len} {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_prefix(variant.0);
+    let bar = progress(variant.0, dataset.len());
     let result =
         replay::run_variant(config, dataset, variant, out, |d, _| bar.set_position(d as u64));
     bar.finish_and_clear();
@@ -93,12 +99,7 @@ fn replay(args: &[String], bless: bool) -> Result<()> {
 
     let cache =
         std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("{prefix:>16} [{bar:40}] {pos}/{len} {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_prefix("rendering");
+    let bar = progress("rendering", 0);
     let dataset_dir = pmslam::sim::dataset::ensure_rendered_with_progress(
         &args.fixture,
         &cache,
