@@ -17,7 +17,7 @@ use crate::dataset::{Dataset, DatasetError, TumPose};
 use crate::ekf::Pose2;
 use crate::pipeline::{FrameInput, FrameRecord, Pipeline, PipelineError};
 use crate::reconf::Action;
-use crate::trajectory::{Ate, TrajectoryError, ate, tum_line};
+use crate::trajectory::{Ate, TrajectoryError, ate, planar_pose, tum_line};
 
 /// Why a run stopped.
 #[derive(Debug, thiserror::Error)]
@@ -212,11 +212,7 @@ pub fn summarise(records: &[FrameRecord], seconds: f64) -> RunReport {
     let split = switch_frame.map_or(records.len(), |f| {
         records.iter().position(|r| r.index > f).unwrap_or(records.len())
     });
-    let to_tum = |p: Pose2, t: f64| TumPose {
-        timestamp_s: t,
-        position_m: [p.x_m, p.y_m, 0.0],
-        orientation_xyzw: [0.0, 0.0, (0.5 * p.heading_rad).sin(), (0.5 * p.heading_rad).cos()],
-    };
+    let to_tum = |p: Pose2, t: f64| planar_pose(t, [p.x_m, p.y_m, 0.0], p.heading_rad);
     let est: Vec<TumPose> = records.iter().map(|r| to_tum(r.estimate, r.timestamp_s)).collect();
     let truth: Vec<TumPose> =
         records.iter().filter_map(|r| r.truth.map(|t| to_tum(t, r.timestamp_s))).collect();

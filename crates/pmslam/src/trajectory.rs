@@ -85,9 +85,16 @@ pub fn read_tum(path: &Path) -> Result<Vec<TumPose>, TrajectoryError> {
     parse_tum(&text, &name)
 }
 
-/// One TUM line (with a newline) for a planar pose: position `(x, y, z)`, yaw about z.
-pub fn tum_line(timestamp_s: f64, position_m: [f64; 3], yaw_rad: f64) -> String {
+/// A level pose: position `(x, y, z)` and yaw about z.
+pub fn planar_pose(timestamp_s: f64, position_m: [f64; 3], yaw_rad: f64) -> TumPose {
     let (s, c) = (0.5 * yaw_rad).sin_cos();
+    TumPose { timestamp_s, position_m, orientation_xyzw: [0.0, 0.0, s, c] }
+}
+
+/// One TUM line (with a newline) for a level pose: position `(x, y, z)`, yaw about z.
+pub fn tum_line(timestamp_s: f64, position_m: [f64; 3], yaw_rad: f64) -> String {
+    let p = planar_pose(timestamp_s, position_m, yaw_rad);
+    let [_, _, s, c] = p.orientation_xyzw;
     let mut line = String::with_capacity(96);
     let _ = writeln!(
         line,
