@@ -1,6 +1,7 @@
 //! The one configuration file of a run (`configs/default.toml` is the paper's).
 //!
-//! Sections: `[camera]` (the paper's camera by default), `[measurement]`, `[ekf]`, `[fis]`
+//! Sections: `[camera]` (the paper's camera by default), `[measurement]`, `[surf]` and
+//! `[saliency]` with their `tracker` tables (see [`crate::features_config`]), `[ekf]`, `[fis]`
 //! (a `fuzzy-mamdani` engine), `[reconf]` and `[metrics]`. Every section refuses unknown keys
 //! and checks its ranges; errors name the key path and the bad value, and the whole file is
 //! validated before any frame is read.
@@ -9,6 +10,7 @@ use std::path::Path;
 
 use crate::depth::{Camera, CameraParams};
 use crate::ekf::{EkfConfig, OdometryNoise, PrunePolicy};
+use crate::features_config::FeaturesConfig;
 use crate::fuzzy::{Engine, EngineDef};
 use crate::reconf::Policy;
 use crate::toml_section::{KeyError, Section};
@@ -123,6 +125,8 @@ pub struct Config {
     /// Height of the true ground (or of a feature on a rock) above the flat plane Direct Depth
     /// assumes, standard deviation in metres: it moves the ground point along the pixel's ray.
     pub ground_sigma_m: f64,
+    /// The feature configurations' tuning (`[surf]`, `[saliency]` and their trackers).
+    pub features: FeaturesConfig,
     /// The filter.
     pub ekf: EkfConfig,
     /// The fuzzy engine's definition (validated: `Engine::new` accepts it).
@@ -143,7 +147,8 @@ const CAMERA_KEYS: [&str; 8] = [
     "mount_x_m",
     "mount_y_m",
 ];
-const SECTIONS: [&str; 6] = ["camera", "measurement", "ekf", "fis", "reconf", "metrics"];
+const SECTIONS: [&str; 8] =
+    ["camera", "measurement", "surf", "saliency", "ekf", "fis", "reconf", "metrics"];
 
 impl Config {
     /// Reads and validates a configuration file.
@@ -193,6 +198,7 @@ impl Config {
         let pixel_sigma_px = meas.positive("pixel_sigma_px", 1.0).map_err(key)?;
         let ground_sigma_m = meas.f64_in("ground_sigma_m", 0.0, 0.0, 10.0, false).map_err(key)?;
 
+        let features = FeaturesConfig::from_root(&root).map_err(key)?;
         let ekf = Self::ekf(&root).map_err(key)?;
         ekf.validate().map_err(|source| ConfigError::Ekf { path: path.to_string(), source })?;
 
@@ -279,6 +285,7 @@ impl Config {
             camera,
             pixel_sigma_px,
             ground_sigma_m,
+            features,
             ekf,
             fis,
             reconf: ReconfConfig { order, policy },
@@ -358,6 +365,8 @@ mod tests {
         assert_eq!(c.camera, CameraParams::PAPER);
         assert_eq!(c.reconf.order, vec!["surf", "saliency"]);
         assert_eq!(c.fis.inputs, EngineDef::paper().inputs);
+        // The values the file shows for the feature sections are the code's defaults.
+        assert_eq!(c.features, FeaturesConfig::default());
         assert_eq!(
             c.metrics,
             MetricsConfig { time: TimeSource::Measured, error: ErrorSource::GroundTruth }

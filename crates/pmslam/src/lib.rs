@@ -12,6 +12,7 @@ pub use pmslam_sim as sim;
 
 pub mod config;
 pub mod dataset;
+pub mod features_config;
 pub mod pipeline;
 pub mod replay;
 pub mod run;

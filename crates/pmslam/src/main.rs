@@ -98,7 +98,7 @@ fn run(cli: Cli) -> Result<()> {
                 .first()
                 .map(pose_of)
                 .with_context(|| format!("{}: the dataset has no frames", dataset.display()))?;
-            let stages = pmslam::stages::build(&cfg.reconf.order)?;
+            let stages = pmslam::stages::build(&cfg.reconf.order, &cfg.features)?;
             let mut pipeline = Pipeline::new(&cfg, stages, start, CostModel::default())?;
             let bar =
                 if quiet { ProgressBar::hidden() } else { ProgressBar::new(data.len() as u64) };

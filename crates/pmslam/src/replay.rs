@@ -132,7 +132,7 @@ pub fn run_variant(
     cfg.reconf.order = order.iter().map(|s| (*s).to_string()).collect();
     cfg.camera = dataset.camera_params();
     let start = dataset.odometry().first().map(pose_of).ok_or(ReplayError::Empty)?;
-    let stages = crate::stages::build(&cfg.reconf.order)?;
+    let stages = crate::stages::build(&cfg.reconf.order, &cfg.features)?;
     let mut pipeline = Pipeline::new(&cfg, stages, start, CostModel::default())?;
     let (report, records) = run_dataset(&mut pipeline, dataset, &out.join(name), progress)
         .map_err(|source| ReplayError::Run { variant: name, source })?;

@@ -1,27 +1,30 @@
-//! The feature configurations by name: `surf` (SURF + descriptor tracker, default
-//! parameters) and `saliency` (Itti–Koch–Niebur blobs with the crate's `planetary` tuning,
-//! measured on simulated regolith, + the k-NN tracker).
+//! The feature configurations by name: `surf` (SURF + descriptor tracker) and `saliency`
+//! (Itti–Koch–Niebur blobs + the k-NN tracker), tuned by the configuration's `[surf]` and
+//! `[saliency]` sections (defaults: SURF's defaults, the saliency's `planetary` tuning,
+//! measured on simulated regolith).
 
 use crate::features::FeatureStage;
-use crate::features::knn::KnnParams;
-use crate::features::saliency::{SaliencyParams, SaliencyStage};
-use crate::features::surf::{SurfParams, SurfStage};
-use crate::features::track::TrackerParams;
+use crate::features::saliency::SaliencyStage;
+use crate::features::surf::SurfStage;
+use crate::features_config::FeaturesConfig;
 use crate::pipeline::PipelineError;
 
 /// Builds one stage per name, in order (`surf`, `saliency`).
-pub fn build(names: &[String]) -> Result<Vec<Box<dyn FeatureStage>>, PipelineError> {
+pub fn build(
+    names: &[String],
+    tuning: &FeaturesConfig,
+) -> Result<Vec<Box<dyn FeatureStage>>, PipelineError> {
     let invalid = |e: crate::features::FeatureError| PipelineError::Stages(e.to_string());
     names
         .iter()
         .map(|name| -> Result<Box<dyn FeatureStage>, PipelineError> {
             match name.as_str() {
                 "surf" => Ok(Box::new(
-                    SurfStage::new(SurfParams::default(), TrackerParams::default())
+                    SurfStage::new(tuning.surf.clone(), tuning.surf_tracker.clone())
                         .map_err(invalid)?,
                 )),
                 "saliency" => Ok(Box::new(
-                    SaliencyStage::new(SaliencyParams::planetary(), KnnParams::default())
+                    SaliencyStage::new(tuning.saliency.clone(), tuning.saliency_tracker.clone())
                         .map_err(invalid)?,
                 )),
                 other => Err(PipelineError::Stages(format!(

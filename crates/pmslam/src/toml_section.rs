@@ -21,11 +21,12 @@ impl KeyError {
 }
 
 /// A view of one table at a key path.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Section<'a> {
     /// `None` when the section is absent (every key takes its default).
     table: Option<&'a Table>,
-    path: &'a str,
+    /// Dotted path of the section (`surf`, `surf.tracker`).
+    path: String,
 }
 
 fn type_name(v: &Value) -> &'static str {
@@ -42,14 +43,30 @@ fn type_name(v: &Value) -> &'static str {
 
 impl<'a> Section<'a> {
     /// The section `path` (its table, or an empty one when absent, so defaults apply).
-    pub fn of(root: &'a Table, path: &'a str) -> Result<Self, KeyError> {
-        match root.get(path) {
+    pub fn of(root: &'a Table, path: &str) -> Result<Self, KeyError> {
+        Self::at(Some(root), path.to_string(), path)
+    }
+
+    /// The sub-table `key` of this section (`[surf.tracker]` inside `[surf]`), absent when
+    /// this section or the key is.
+    pub fn child(&self, key: &str) -> Result<Section<'a>, KeyError> {
+        Self::at(self.table, self.key_path(key), key)
+    }
+
+    fn at(parent: Option<&'a Table>, path: String, key: &str) -> Result<Self, KeyError> {
+        match parent.and_then(|t| t.get(key)) {
             None => Ok(Section { table: None, path }),
             Some(Value::Table(t)) => Ok(Section { table: Some(t), path }),
             Some(v) => {
-                Err(KeyError::new(path, format!("expected a table, found {}", type_name(v))))
+                let message = format!("expected a table, found {}", type_name(v));
+                Err(KeyError::new(path, message))
             }
         }
+    }
+
+    /// The section's dotted path.
+    pub fn path(&self) -> &str {
+        &self.path
     }
 
     /// Whether the section is present with at least one key.
@@ -154,6 +171,20 @@ impl<'a> Section<'a> {
     /// An optional number (absent: `None`).
     pub fn f64_opt(&self, key: &str) -> Result<Option<f64>, KeyError> {
         if self.get(key).is_some() { self.f64_or(key, 0.0).map(Some) } else { Ok(None) }
+    }
+
+    /// An optional number with a default: absent gives `default`, `false` turns it off
+    /// (`None`), a number sets it.
+    pub fn f64_or_off(&self, key: &str, default: Option<f64>) -> Result<Option<f64>, KeyError> {
+        match self.get(key) {
+            None => Ok(default),
+            Some(Value::Boolean(false)) => Ok(None),
+            Some(Value::Boolean(true)) => Err(KeyError::new(
+                self.key_path(key),
+                "expected a number, or false to turn it off, found true",
+            )),
+            Some(_) => self.f64_or(key, 0.0).map(Some),
+        }
     }
 
     /// A boolean, or `default` when absent.
