@@ -29,6 +29,9 @@ commands:
   replay FIXTURE [--out DIR] [--config FILE] [--measured]
         the paper's experiment: render FIXTURE if needed, run it reconfigurable,
         SURF only and saliency only, print a summary and write Figures 7-11 (SVG)
+  calibrate FIXTURE [--config FILE]
+        run FIXTURE's three variants with the measured time and fit the cost model
+        of the modelled time to it (prints the coefficients and the fit)
   bless FIXTURE
         replay FIXTURE and store its trajectories and per-frame logs in
         FIXTURE/expected/, which the regression test compares with
@@ -175,6 +178,7 @@ fn run(args: &[String]) -> Result<()> {
         "features" => features::run(rest),
         "replay" => replay::run(rest),
         "bless" => replay::bless(rest),
+        "calibrate" => replay::calibrate(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -85,17 +85,25 @@ pub fn bless(args: &[String]) -> Result<()> {
     replay(args, true)
 }
 
-fn replay(args: &[String], bless: bool) -> Result<()> {
+/// The fixture's dataset (rendered if not cached), its configuration and the output folder.
+struct Setup {
+    args: Args,
+    config: Config,
+    dataset: Dataset,
+    out: PathBuf,
+}
+
+fn setup(args: &[String], measured: bool) -> Result<Setup> {
     let args = parse(args)?;
     let root = crate::repo_root();
-    let out = args.out.unwrap_or_else(|| {
+    let out = args.out.clone().unwrap_or_else(|| {
         let name =
             args.fixture.file_name().map_or("fixture".into(), |n| n.to_string_lossy().into_owned());
         root.join("target/replay").join(name)
     });
-    let config_path = args.config.unwrap_or_else(|| root.join("configs/default.toml"));
+    let config_path = args.config.clone().unwrap_or_else(|| root.join("configs/default.toml"));
     let overrides = args.fixture.join("config.toml");
-    let config = replay::fixture_config(&config_path, &args.fixture, args.measured)?;
+    let config = replay::fixture_config(&config_path, &args.fixture, measured || args.measured)?;
 
     let cache =
         std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
@@ -119,7 +127,49 @@ fn replay(args: &[String], bless: bool) -> Result<()> {
         config_path.display(),
         if overrides.exists() { format!(" with {}", overrides.display()) } else { String::new() }
     );
+    Ok(Setup { args, config, dataset, out })
+}
 
+/// `cargo xtask calibrate FIXTURE`: runs the three variants with the measured time and fits
+/// the cost model's coefficients to it (see `pmslam::calibrate`), printing them with how
+/// well the default and the fitted model follow the measured times.
+pub fn calibrate(args: &[String]) -> Result<()> {
+    let Setup { config, dataset, out, .. } = setup(args, true)?;
+    let mut samples = Vec::new();
+    for variant in VARIANTS {
+        let v = run_variant(&config, &dataset, variant, &out.join("calibrate"))?;
+        samples.extend(pmslam::calibrate::samples(&v.records));
+    }
+    let fitted = pmslam::calibrate::fit(&samples).context("no frames to fit")?;
+    let names = [
+        "surf_pixel_s",
+        "saliency_pixel_s",
+        "detection_s",
+        "match_pair_s",
+        "ekf_update_s",
+        "ekf_cross_s",
+    ];
+    let default = pmslam::pipeline::CostModel::default();
+    println!("{:<18} {:>12} {:>12}", "coefficient", "default", "fitted");
+    for ((name, d), f) in names.iter().zip(default.as_array()).zip(fitted.as_array()) {
+        println!("{name:<18} {d:>12.4e} {f:>12.4e}");
+    }
+    println!("fitted, to paste: [{}]", fitted.as_array().map(|c| format!("{c:.3e}")).join(", "));
+    for (name, model) in [("default", &default), ("fitted", &fitted)] {
+        let e = pmslam::calibrate::evaluate(model, &samples);
+        println!(
+            "{name:<8} over {} frames: median |modelled/measured - 1| = {:.3}, Pearson r = {}, total modelled / measured = {:.3}",
+            e.frames,
+            e.median_relative_error,
+            e.pearson.map_or_else(|| "-".to_string(), |r| format!("{r:.3}")),
+            e.total_ratio
+        );
+    }
+    Ok(())
+}
+
+fn replay(args: &[String], bless: bool) -> Result<()> {
+    let Setup { args, config, dataset, out } = setup(args, false)?;
     let started = std::time::Instant::now();
     let mut variants = Vec::new();
     for variant in VARIANTS {
@@ -156,6 +206,17 @@ fn replay(args: &[String], bless: bool) -> Result<()> {
         );
     }
     println!("three variants in {seconds:.1} s");
+    let model = pmslam::pipeline::CostModel::default();
+    for v in &variants {
+        let e = pmslam::calibrate::evaluate(&model, &pmslam::calibrate::samples(&v.records));
+        println!(
+            "  {:<16} modelled α against this run's wall clock: median |modelled/measured - 1| {:.2}, r {}, totals {:.2}",
+            v.name,
+            e.median_relative_error,
+            e.pearson.map_or_else(|| "-".to_string(), |r| format!("{r:.2}")),
+            e.total_ratio
+        );
+    }
 
     // The paper's claims, checked.
     let reconf = &variants[0];
@@ -184,6 +245,43 @@ fn replay(args: &[String], bless: bool) -> Result<()> {
             "claim: the run ends with a lower error than SURF only ...... {} ({a:.3} m vs {b:.3} m)",
             if a < b { "yes" } else { "NO" }
         );
+    }
+
+    if let Some(f) = reconf.report.switch_frame {
+        // "The error stops growing": the least-squares growth of the true error over the
+        // frames after the switch, both runs over the same frames.
+        let growth = |rs: &[FrameRecord]| -> Option<f64> {
+            let (x, y): (Vec<f64>, Vec<f64>) = rs
+                .iter()
+                .filter(|r| r.index > f)
+                .filter_map(|r| r.true_error_m.map(|e| (r.index as f64, e)))
+                .unzip();
+            pmslam::signals::slope(&x, &y)
+        };
+        if let (Some(a), Some(b)) = (growth(&reconf.records), growth(&surf.records)) {
+            println!(
+                "       error growth after the switch: {:+.2} mm/frame (reconfigurable) vs {:+.2} mm/frame (SURF only)",
+                1e3 * a,
+                1e3 * b
+            );
+        }
+    }
+
+    println!();
+    println!(
+        "online error signals against the true error (Pearson r / Spearman ρ / median error÷signal):"
+    );
+    println!(
+        "{:<16} {:>34} {:>34}",
+        "variant", "covariance (σ of position)", "innovation (NIS / dof)"
+    );
+    let cell = |a: &pmslam::signals::Agreement| -> String {
+        let f = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.2}"));
+        format!("{} / {} / {} ({} fr)", f(a.pearson), f(a.spearman), f(a.median_ratio), a.frames)
+    };
+    for v in &variants {
+        let s = &v.report.signals;
+        println!("{:<16} {:>34} {:>34}", v.name, cell(&s.covariance), cell(&s.innovation));
     }
 
     figures(&config, &variants, &out)?;

@@ -38,6 +38,21 @@ enum ErrorArg {
     Innovation,
 }
 
+const RUN_EXAMPLES: &str = "\
+Examples:
+  # Render the embedded circular traverse (prints the dataset folder), then run on it:
+  cargo xtask render fixtures/circle
+  pmslam run --config configs/default.toml --dataset target/pmslam-sim/circle-<hash> --out out/circle
+
+  # Reproducible run (modelled time) with an online error signal, SURF only:
+  pmslam run --config configs/default.toml --dataset DIR --out OUT \\
+      --time-source modelled --error-source covariance --only surf
+
+  # Your own sequence: write the folder layout of docs/dataset-format.md (dataset.toml with the
+  # camera, frames/NNNNNN.png, odometry.tum, optionally groundtruth.tum).
+
+Exit status: 0 on success; 1 with a message naming the file, key or frame otherwise.";
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run the pipeline over a dataset folder (see docs/dataset-format.md).
@@ -46,11 +61,12 @@ enum Command {
     /// frames.csv (one row per frame), events.csv (the reconfigurations) and, at the end,
     /// summary.json. A run stopped half-way leaves valid files for the frames done. The
     /// camera comes from the dataset's manifest; everything else from CONFIG.
+    #[command(after_long_help = RUN_EXAMPLES)]
     Run {
         /// Configuration file (e.g. configs/default.toml).
         #[arg(long, value_name = "FILE")]
         config: PathBuf,
-        /// Dataset folder (manifest.toml, frames/, odometry.tum, optional groundtruth.tum).
+        /// Dataset folder (dataset.toml, frames/, odometry.tum, optional groundtruth.tum).
         #[arg(long, value_name = "DIR")]
         dataset: PathBuf,
         /// Output folder (created if needed; existing files are overwritten).
@@ -141,7 +157,18 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // The library errors already quote their cause; print a cause only when it adds.
+            let mut message = String::new();
+            for cause in e.chain() {
+                let text = cause.to_string();
+                if !message.contains(&text) {
+                    if !message.is_empty() {
+                        message.push_str(": ");
+                    }
+                    message.push_str(&text);
+                }
+            }
+            eprintln!("error: {message}");
             ExitCode::FAILURE
         }
     }

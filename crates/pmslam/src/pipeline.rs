@@ -54,11 +54,53 @@ pub enum PipelineError {
     Fis(#[from] crate::fuzzy::Error),
 }
 
+/// The operation counts of one frame that the cost model prices.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CostTerms {
+    /// Pixels of the frame processed by SURF (0 when another configuration ran).
+    pub surf_pixels: f64,
+    /// Pixels of the frame processed by the saliency stage (0 otherwise).
+    pub saliency_pixels: f64,
+    /// Detections (SURF: orientation and descriptor each; saliency: blob statistics).
+    pub detections: f64,
+    /// Candidate pairs the tracker compares (SURF: all descriptor pairs of consecutive
+    /// frames; k-NN: detections × log₂ of the tracked set).
+    pub match_pairs: f64,
+    /// `m · n²` of the EKF update: m accepted measurements, n states before the frame (the
+    /// rank-2m covariance update).
+    pub ekf_update: f64,
+    /// `n · m²`: the within-frame correction of the gains by the frame's earlier updates.
+    pub ekf_cross: f64,
+    /// `n²`: passes over the whole covariance that do not depend on the measurements
+    /// (compacting it when landmarks are pruned, growing it when they are added).
+    pub ekf_square: f64,
+}
+
+impl CostTerms {
+    /// The terms as a vector, in the order of [`CostModel::as_array`].
+    pub fn as_array(&self) -> [f64; TERMS] {
+        [
+            self.surf_pixels,
+            self.saliency_pixels,
+            self.detections,
+            self.match_pairs,
+            self.ekf_update,
+            self.ekf_cross,
+            self.ekf_square,
+        ]
+    }
+}
+
 /// A deterministic model of a frame's computation time from operation counts (the `modelled`
-/// α source). Coefficients are seconds per operation.
+/// α source): seconds per operation of each [`CostTerms`] entry.
+///
+/// The default coefficients were fitted with `cargo xtask calibrate fixtures/circle`
+/// (weighted least squares of the measured time, non-negative, relative error weighted
+/// equally on every frame) on this project's development machine; `docs/benchmarks.md`
+/// gives the date, the load and how well the model follows the measured time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CostModel {
-    /// Per image pixel, SURF (integral image, box filters, descriptors of a typical frame).
+    /// Per image pixel, SURF (integral image, box filters).
     pub surf_pixel_s: f64,
     /// Per image pixel, saliency (pyramids, centre-surround, blobs).
     pub saliency_pixel_s: f64,
@@ -66,22 +108,66 @@ pub struct CostModel {
     pub detection_s: f64,
     /// Per candidate pair compared by the tracker.
     pub match_pair_s: f64,
-    /// Per floating-point operation of the EKF update (≈ 2·m·n² for m updates, n states).
-    pub ekf_flop_s: f64,
+    /// Per unit of `m · n²` (the covariance update).
+    pub ekf_update_s: f64,
+    /// Per unit of `n · m²` (the gains' within-frame correction).
+    pub ekf_cross_s: f64,
+    /// Per unit of `n²` (whole-covariance passes).
+    pub ekf_square_s: f64,
 }
 
+/// Number of priced terms.
+pub const TERMS: usize = 7;
+
 impl Default for CostModel {
-    /// Rough single-core figures of this machine; the replay reports how they compare with
-    /// the measured times.
     fn default() -> Self {
+        CostModel::from_array(CALIBRATED)
+    }
+}
+
+/// The default coefficients (see [`CostModel`]): `cargo xtask calibrate fixtures/circle`.
+const CALIBRATED: [f64; TERMS] =
+    [7.835e-8, 1.110e-8, 3.380e-6, 1.910e-8, 6.336e-11, 3.889e-10, 6.471e-10];
+
+impl CostModel {
+    /// The coefficients as a vector, in the order of [`CostTerms::as_array`].
+    pub fn as_array(&self) -> [f64; TERMS] {
+        [
+            self.surf_pixel_s,
+            self.saliency_pixel_s,
+            self.detection_s,
+            self.match_pair_s,
+            self.ekf_update_s,
+            self.ekf_cross_s,
+            self.ekf_square_s,
+        ]
+    }
+
+    /// A model from coefficients in the order of [`CostModel::as_array`].
+    pub fn from_array(c: [f64; TERMS]) -> Self {
+        let [
+            surf_pixel_s,
+            saliency_pixel_s,
+            detection_s,
+            match_pair_s,
+            ekf_update_s,
+            ekf_cross_s,
+            ekf_square_s,
+        ] = c;
         CostModel {
-            surf_pixel_s: 2.5e-8,
-            saliency_pixel_s: 1.5e-8,
-            detection_s: 2.0e-6,
-            match_pair_s: 2.0e-8,
-            // 20 updates on 1000 landmarks (2·20·2003² flops) take ~12 ms (pmslam-ekf bench)
-            ekf_flop_s: 7.5e-11,
+            surf_pixel_s,
+            saliency_pixel_s,
+            detection_s,
+            match_pair_s,
+            ekf_update_s,
+            ekf_cross_s,
+            ekf_square_s,
         }
+    }
+
+    /// The modelled time of a frame with these operation counts, seconds.
+    pub fn time_s(&self, terms: &CostTerms) -> f64 {
+        self.as_array().iter().zip(terms.as_array()).map(|(c, t)| c * t).sum()
     }
 }
 
@@ -123,6 +209,8 @@ pub struct FrameRecord {
     pub measured_time_s: f64,
     /// The cost model's time for the same frame, seconds.
     pub modelled_time_s: f64,
+    /// The operation counts the cost model priced.
+    pub cost_terms: CostTerms,
     /// Position error against the truth, metres (when there is truth).
     pub true_error_m: Option<f64>,
     /// The reconfigurator's decision, with α, β and the confidence it used.
@@ -285,18 +373,22 @@ impl Pipeline {
 
         let pixels = f64::from(input.image.width()) * f64::from(input.image.height());
         let name = self.stages[stage_index].name();
-        let per_pixel =
-            if name == "surf" { self.cost.surf_pixel_s } else { self.cost.saliency_pixel_s };
-        let pairs = if name == "surf" {
-            (self.previous_detections * detections) as f64
-        } else {
-            detections as f64 * ((self.previous_detections + 1) as f64).log2()
+        let surf = name == "surf";
+        let m = report.accepted as f64;
+        let cost_terms = CostTerms {
+            surf_pixels: if surf { pixels } else { 0.0 },
+            saliency_pixels: if surf { 0.0 } else { pixels },
+            detections: detections as f64,
+            match_pairs: if surf {
+                (self.previous_detections * detections) as f64
+            } else {
+                detections as f64 * ((self.previous_detections + 1) as f64).log2()
+            },
+            ekf_update: m * state_dim * state_dim,
+            ekf_cross: state_dim * m * m,
+            ekf_square: state_dim * state_dim,
         };
-        let flops = 2.0 * report.accepted as f64 * state_dim * state_dim;
-        let modelled_time_s = per_pixel * pixels
-            + self.cost.detection_s * detections as f64
-            + self.cost.match_pair_s * pairs
-            + self.cost.ekf_flop_s * flops;
+        let modelled_time_s = self.cost.time_s(&cost_terms);
 
         let estimate = self.ekf.world_from_rover();
         let true_error_m = input.truth.map(|t| (estimate.x_m - t.x_m).hypot(estimate.y_m - t.y_m));
@@ -330,6 +422,7 @@ impl Pipeline {
             ekf: report,
             measured_time_s,
             modelled_time_s,
+            cost_terms,
             true_error_m,
             decision,
             estimate,

@@ -17,6 +17,7 @@ use crate::dataset::{Dataset, DatasetError, TumPose};
 use crate::ekf::Pose2;
 use crate::pipeline::{FrameInput, FrameRecord, Pipeline, PipelineError};
 use crate::reconf::Action;
+use crate::signals::{Agreement, OnlineSignals, online_signals};
 use crate::trajectory::{Ate, TrajectoryError, ate, planar_pose, tum_line};
 
 /// Why a run stopped.
@@ -64,6 +65,8 @@ pub struct RunReport {
     pub landmarks: usize,
     /// Wall-clock frames per second of the whole loop (loading included).
     pub frames_per_s: f64,
+    /// How the online error signals agreed with the true error (runs with ground truth).
+    pub signals: OnlineSignals,
 }
 
 /// Pose of a TUM row in the plane.
@@ -173,12 +176,22 @@ fn json_num(v: Option<f64>) -> String {
     }
 }
 
+fn agreement_json(a: &Agreement) -> String {
+    format!(
+        "{{ \"frames\": {}, \"pearson\": {}, \"spearman\": {}, \"median_true_over_signal\": {} }}",
+        a.frames,
+        json_num(a.pearson),
+        json_num(a.spearman),
+        json_num(a.median_ratio)
+    )
+}
+
 fn write_summary(dir: &Path, report: &RunReport, error: Option<&str>) -> Result<(), RunError> {
     let path = dir.join("summary.json");
     let names: Vec<String> = report.configurations.iter().map(|c| format!("\"{c}\"")).collect();
     let ate = report.ate_aligned;
     let text = format!(
-        "{{\n  \"status\": {},\n  \"frames\": {},\n  \"configurations\": [{}],\n  \"switch_frame\": {},\n  \"ate_aligned_rmse_m\": {},\n  \"ate_aligned_max_m\": {},\n  \"final_error_m\": {},\n  \"mean_time_before_s\": {},\n  \"mean_time_after_s\": {},\n  \"landmarks\": {},\n  \"frames_per_s\": {}\n}}\n",
+        "{{\n  \"status\": {},\n  \"frames\": {},\n  \"configurations\": [{}],\n  \"switch_frame\": {},\n  \"ate_aligned_rmse_m\": {},\n  \"ate_aligned_max_m\": {},\n  \"final_error_m\": {},\n  \"mean_time_before_s\": {},\n  \"mean_time_after_s\": {},\n  \"landmarks\": {},\n  \"frames_per_s\": {},\n  \"error_signals\": {{\n    \"covariance\": {},\n    \"innovation\": {}\n  }}\n}}\n",
         error.map_or_else(|| "\"ok\"".to_string(), |e| format!("{:?}", format!("error: {e}"))),
         report.frames,
         names.join(", "),
@@ -190,6 +203,8 @@ fn write_summary(dir: &Path, report: &RunReport, error: Option<&str>) -> Result<
         json_num(report.mean_time_after_s),
         report.landmarks,
         json_num(Some(report.frames_per_s)),
+        agreement_json(&report.signals.covariance),
+        agreement_json(&report.signals.innovation),
     );
     std::fs::write(&path, text).map_err(|source| RunError::Io { path, source })
 }
@@ -228,6 +243,7 @@ pub fn summarise(records: &[FrameRecord], seconds: f64) -> RunReport {
         mean_time_after_s: mean(&records[split..]),
         landmarks: records.last().map_or(0, |r| r.landmarks),
         frames_per_s: if seconds > 0.0 { records.len() as f64 / seconds } else { 0.0 },
+        signals: online_signals(records),
     }
 }
 
