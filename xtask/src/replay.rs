@@ -206,6 +206,25 @@ fn replay(args: &[String], bless: bool) -> Result<()> {
         );
     }
     println!("three variants in {seconds:.1} s");
+    // Frames per second of each feature configuration on its own (the wall clock of detection,
+    // tracking and filtering, over every frame it processed in the three runs).
+    let mut per_config: Vec<(String, f64, usize)> = Vec::new();
+    for r in variants.iter().flat_map(|v| &v.records) {
+        match per_config.iter_mut().find(|(c, _, _)| *c == r.configuration) {
+            Some(e) => {
+                e.1 += r.measured_time_s;
+                e.2 += 1;
+            }
+            None => per_config.push((r.configuration.clone(), r.measured_time_s, 1)),
+        }
+    }
+    for (name, total, n) in &per_config {
+        println!(
+            "  {name:<16} {:>7.1} frames/s (mean {:.4} s of detection, tracking and filtering over {n} frames)",
+            *n as f64 / total,
+            total / *n as f64
+        );
+    }
     let model = pmslam::pipeline::CostModel::default();
     for v in &variants {
         let e = pmslam::calibrate::evaluate(&model, &pmslam::calibrate::samples(&v.records));
