@@ -1,75 +1,20 @@
 //! Command-line stand-ins (ignored tests) for exploring the saliency parameters: write the
 //! peers' `<stem>.kp.csv` for every image of a folder, and the saliency map as a PNG.
 //!
-//! `SAL_IN=DIR SAL_OUT=DIR [SAL_THRESH=0.5|otsu] [SAL_MAP_LEVEL=2] [SAL_BLOB_LEVEL=1]
-//! [SAL_EQ=hist|off|stretch] [SAL_MIN_AREA=16] cargo test -p pmslam-features --release
+//! `SAL_IN=DIR SAL_OUT=DIR [SAL_PNG=1] [overrides of saliency_common::params_from_env]
+//! cargo test -p pmslam-features --release
 //! --test saliency_tools -- --ignored`
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a developer tool, not library code")]
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use pmslam_features::saliency::{ContrastEqualisation, Saliency, SaliencyParams, Threshold};
+mod saliency_common;
+
+use pmslam_features::saliency::{Saliency, SaliencyParams};
 
 fn env(name: &str) -> Option<String> {
     std::env::var(name).ok().filter(|s| !s.is_empty())
-}
-
-/// Parameters from the environment (defaults otherwise).
-pub fn params_from_env() -> SaliencyParams {
-    let mut p = SaliencyParams::default();
-    if let Some(t) = env("SAL_THRESH") {
-        p.blobs.threshold = if t == "otsu" {
-            Threshold::Otsu
-        } else if let Some(rest) = t.strip_prefix("peak:") {
-            let (f, m) = rest.split_once(':').unwrap();
-            Threshold::Peak { fraction: f.parse().unwrap(), min_peak: m.parse().unwrap() }
-        } else {
-            Threshold::Relative(t.parse().unwrap())
-        };
-    }
-    if let Some(v) = env("SAL_MAP_LEVEL") {
-        p.map_level = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_BLOB_LEVEL") {
-        p.blob_level = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_MIN_AREA") {
-        p.blobs.min_area_px = v.parse().unwrap();
-    }
-    if env("SAL_NORM").is_some_and(|v| v == "range") {
-        p.normalisation = pmslam_features::saliency::MapNormalisation::Range;
-    }
-    if let Some(v) = env("SAL_CW") {
-        p.blobs.centroid = match v.as_str() {
-            "sal" => pmslam_features::saliency::CentroidWeight::Saliency,
-            "uni" => pmslam_features::saliency::CentroidWeight::Uniform,
-            _ => pmslam_features::saliency::CentroidWeight::AboveThreshold,
-        };
-    }
-    if let Some(v) = env("SAL_MAX") {
-        p.blobs.max_blobs = Some(v.parse().unwrap());
-    }
-    if let Some(v) = env("SAL_STD") {
-        p.blobs.min_intensity_std = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_GRID") {
-        p.grid_level = v.parse().unwrap();
-    }
-    if env("SAL_DEC").is_some() {
-        p.undecimated = false;
-    }
-    if let Some(v) = env("SAL_WO") {
-        p.weights.orientation = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_EQ") {
-        p.equalisation = match v.as_str() {
-            "off" => ContrastEqualisation::Off,
-            "stretch" => ContrastEqualisation::Stretch { low_percent: 1.0, high_percent: 99.0 },
-            _ => ContrastEqualisation::Histogram,
-        };
-    }
-    p
 }
 
 #[test]
@@ -78,7 +23,7 @@ fn write_keypoints_and_maps() {
     let (Some(input), Some(out)) = (env("SAL_IN"), env("SAL_OUT")) else { return };
     let out = PathBuf::from(out);
     std::fs::create_dir_all(&out).unwrap();
-    let params = params_from_env();
+    let params = saliency_common::params_from_env(SaliencyParams::default());
     eprintln!("{params:?}");
     let mut sal = Saliency::new(params).unwrap();
     let mut total = 0;

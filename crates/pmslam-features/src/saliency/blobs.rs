@@ -1,7 +1,9 @@
-//! Blobs from a saliency map: threshold, 8-connected components, per-component statistics.
+//! Blobs from a saliency map: threshold (one cut, per-peak cuts, or maximally stable regions),
+//! 8-connected components, per-component statistics.
 
 use rayon::prelude::*;
 
+use super::mser::{LEVELS, MserParams, MserScratch, stable_regions};
 use super::plane::Plane;
 use crate::FeatureError;
 
@@ -23,12 +25,35 @@ pub enum Threshold {
         /// In `[0, 1)`.
         min_peak: f32,
     },
+    /// Maximally stable extremal regions of the map (Matas et al. 2002; VLFeat's
+    /// definitions): each bright component is cut at the level where its area changes least
+    /// as the cut moves by `delta` (the map is quantised to 256 levels of its maximum), so a
+    /// blob's cut is its own and does not move with the map's global maximum (which a
+    /// relative threshold follows: a warp's black border, a distant bright rock). Regions
+    /// nest; a region barely smaller than a nested stable one is dropped.
+    Stable {
+        /// The cut's step Δ as a fraction of the map's maximum, in `(0, 0.5]` (at least one
+        /// of the 256 levels).
+        delta: f32,
+        /// Largest variation `(|R(l - Δ)| - |R(l)|) / |R(l)|` kept (> 0).
+        max_variation: f32,
+        /// A region whose nearest kept enclosing region is less than this fraction larger is
+        /// a duplicate: the less stable of the two goes. In `[0, 1)`.
+        min_diversity: f32,
+        /// Keep only disjoint regions: of nested stable regions the most stable one (one
+        /// blob per object, as a tracker wants), else every stable region of the tree.
+        disjoint: bool,
+    },
 }
 
 /// Tuning of the blob extraction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BlobParams {
-    /// Foreground threshold. Default `Relative(0.4)` (the best of 0.3-0.6 on the peers' pairs).
+    /// Foreground threshold. Default `Stable { delta: 0.02, max_variation: 1.0, min_diversity:
+    /// 0.2, disjoint: true }` (Δ about VLFeat's 5 of 255 grey levels): one-to-one
+    /// repeatability 0.612 over the peers' 15 warped pairs with 216 blobs per image, against
+    /// 0.490 and 104 for `Relative(0.4)`, the best relative cut (0.3-0.6 tried), and 0.534 for
+    /// OpenCV's fine-grained saliency blobs (`tests/saliency_repeatability.rs`).
     pub threshold: Threshold,
     /// Smallest blob kept, in full-resolution pixels (> 0). Default 16.
     pub min_area_px: f64,
@@ -60,7 +85,12 @@ pub enum CentroidWeight {
 impl Default for BlobParams {
     fn default() -> Self {
         Self {
-            threshold: Threshold::Relative(0.4),
+            threshold: Threshold::Stable {
+                delta: 0.02,
+                max_variation: 1.0,
+                min_diversity: 0.2,
+                disjoint: true,
+            },
             min_area_px: 16.0,
             max_area_px: 20_000.0,
             max_blobs: None,
@@ -92,6 +122,21 @@ impl BlobParams {
                 "blobs.threshold",
                 format!("peak {fraction}, min {min_peak}"),
                 "a peak threshold needs fraction in (0, 1) and min_peak in [0, 1)",
+            ));
+        }
+        if let Threshold::Stable { delta, max_variation, min_diversity, .. } = self.threshold
+            && !(delta > 0.0
+                && delta <= 0.5
+                && max_variation > 0.0
+                && max_variation.is_finite()
+                && (0.0..1.0).contains(&min_diversity))
+        {
+            return Err(FeatureError::invalid(
+                "blobs.threshold",
+                format!(
+                    "stable delta {delta}, max_variation {max_variation}, min_diversity {min_diversity}"
+                ),
+                "a stable threshold needs delta in (0, 0.5], max_variation > 0 and min_diversity in [0, 1)",
             ));
         }
         if !(self.min_area_px.is_finite() && self.min_area_px > 0.0) {
@@ -234,6 +279,7 @@ pub(crate) struct BlobScratch {
     seeds: Vec<(u32, f32)>,
     stack: Vec<u32>,
     pixels: Vec<u32>,
+    mser: MserScratch,
 }
 
 /// Blobs of `map` (pyramid level `level`, so a map pixel is `2^level` full-resolution pixels
@@ -258,8 +304,19 @@ pub(crate) fn extract(
     let global = match params.threshold {
         Threshold::Relative(f) => Some(f * max),
         Threshold::Otsu => Some(otsu(map, max)),
-        Threshold::Peak { .. } => None,
+        Threshold::Peak { .. } | Threshold::Stable { .. } => None,
     };
+    if let Threshold::Stable { delta, max_variation, min_diversity, disjoint } = params.threshold {
+        let mp = MserParams {
+            delta: 0,
+            max_variation,
+            min_diversity,
+            disjoint,
+            min_area: 0,
+            max_area: 0,
+        };
+        return extract_stable(map, intensity, level, full, params, s, max, delta, mp);
+    }
     if let Some(t) = global
         && parallel
         && h >= 2 * MIN_BAND_ROWS
@@ -272,6 +329,7 @@ pub(crate) fn extract(
         // A global cut: only the pixels above it can start a region.
         Threshold::Relative(f) => push_above(&mut s.seeds, map, f * max),
         Threshold::Otsu => push_above(&mut s.seeds, map, otsu(map, max)),
+        Threshold::Stable { .. } => {}
         Threshold::Peak { fraction, min_peak } => {
             let floor = min_peak * max;
             for y in 0..h {
@@ -322,6 +380,68 @@ pub(crate) fn extract(
         if area < params.min_area_px || area > params.max_area_px {
             continue;
         }
+        let blob =
+            statistics(map, intensity, &mut s.pixels, t, params.centroid, step, half, area, full);
+        if blob.descriptor.intensity_std >= params.min_intensity_std {
+            blobs.push(blob);
+        }
+    }
+    sort_blobs(&mut blobs, params);
+    blobs
+}
+
+/// [`extract`] with [`Threshold::Stable`] (`delta` a fraction of `max`; `mp`'s delta and
+/// areas are set here).
+#[allow(clippy::too_many_arguments, reason = "one private helper of `extract`")]
+fn extract_stable(
+    map: &Plane,
+    intensity: &Plane,
+    level: usize,
+    full: (usize, usize),
+    params: &BlobParams,
+    s: &mut BlobScratch,
+    max: f32,
+    delta: f32,
+    mp: MserParams,
+) -> Vec<Blob> {
+    let (w, h) = (map.w, map.h);
+    let step = (1usize << level) as f64;
+    let half = step / 2.0;
+    let pixel_area = step * step;
+    let mp = MserParams {
+        delta: ((delta * LEVELS as f32).round() as u16).max(1),
+        min_area: (params.min_area_px / pixel_area).ceil().max(1.0) as u32,
+        max_area: (params.max_area_px / pixel_area).floor().min(f64::from(u32::MAX)) as u32,
+        ..mp
+    };
+    let regions = stable_regions(map, max, &mp, &mut s.mser);
+    let q = &s.mser.q;
+    s.labels.clear();
+    s.labels.resize(w * h, 0);
+    let mut blobs = Vec::new();
+    for (k, r) in regions.iter().enumerate() {
+        // Flood fill of {q >= level} from the seed; labels hold the region's number.
+        let stamp = k as u32 + 1;
+        s.stack.clear();
+        s.pixels.clear();
+        s.labels[r.seed as usize] = stamp;
+        s.stack.push(r.seed);
+        while let Some(p) = s.stack.pop() {
+            s.pixels.push(p);
+            let (x, y) = ((p as usize) % w, (p as usize) / w);
+            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                    let qq = yy * w + xx;
+                    if s.labels[qq] != stamp && q[qq] >= r.level {
+                        s.labels[qq] = stamp;
+                        s.stack.push(qq as u32);
+                    }
+                }
+            }
+        }
+        let area = s.pixels.len() as f64 * pixel_area;
+        // The cut in map units: level l holds values in [l, l + 1) * max / LEVELS.
+        let t = f32::from(r.level) * max / LEVELS as f32;
         let blob =
             statistics(map, intensity, &mut s.pixels, t, params.centroid, step, half, area, full);
         if blob.descriptor.intensity_std >= params.min_intensity_std {

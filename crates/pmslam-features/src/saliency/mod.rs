@@ -20,13 +20,15 @@
 //!    conspicuity maps, normalised again, averaged with [`ChannelWeights`] into the saliency map.
 //!
 //! Blobs ([`Blob`], [`BlobParams`]): the saliency map, resampled to `blob_level`, thresholded
-//! (relative to its maximum, or Otsu), cut into 8-connected components, filtered by area.
+//! (relative to its maximum, Otsu, or per region: maximally stable extremal regions), cut
+//! into 8-connected components, filtered by area.
 //!
 //! [`SaliencyStage`] adds the k-NN tracker ([`KnnTracker`]) and is the
 //! configuration's [`FeatureStage`].
 //!
-//! Two tunings: [`SaliencyParams::default`] (histogram equalisation, blobs above 0.4 of the
-//! maximum: the best repeatability on the peers' photographs) and [`SaliencyParams::planetary`]
+//! Two tunings: [`SaliencyParams::default`] (histogram equalisation, blobs = disjoint maximally
+//! stable regions of the map, [`Threshold::Stable`]: the best repeatability on the peers'
+//! photographs, `tests/saliency_repeatability.rs`) and [`SaliencyParams::planetary`]
 //! (no equalisation, a lower cut and an intensity-variation filter: rocks on rendered
 //! regolith, `tests/saliency_sim.rs`). Both use the intensity channel only by default (see
 //! [`ChannelWeights::orientation`]).
@@ -48,6 +50,7 @@
 //! ```
 
 mod blobs;
+mod mser;
 mod normalise;
 mod plane;
 
@@ -103,7 +106,8 @@ pub struct ChannelWeights {
     pub intensity: f32,
     /// Orientation. Default 0: measured on the peers' 15 warped pairs, the orientation
     /// channel lowers blob repeatability (rep_1to1 0.49 without it, 0.44 at weight 0.3, 0.37
-    /// at 1), and at weight 0 its 28 Gabor maps are not computed. Set it > 0 to use it.
+    /// at 1, with the relative cut 0.4; 0.61 and 0.58 at 0.3 with the stable regions), and at
+    /// weight 0 its 28 Gabor maps are not computed. Set it > 0 to use it.
     pub orientation: f32,
     /// Colour opponency (RGB frames only). Default 1.
     pub colour: f32,
@@ -886,7 +890,10 @@ mod tests {
 
     #[test]
     fn the_stage_keeps_ids_through_the_feature_stage_trait() {
-        // Two rocks; the second frame is shifted 6 px right, which the prediction knows.
+        // Two rocks; the second frame is shifted 6 px right, which the prediction knows. The
+        // stage as the pipeline configures it (`planetary()`: one cut for the frame, so the
+        // two identical discs give blobs of one area; the default's stable regions of these
+        // smooth bumps are cut at levels that differ with the sub-pixel position).
         let frame = |dx: f32| {
             GrayImage::from_fn(160, 120, |x, y| {
                 let (xf, yf) = (x as f32 - dx, y as f32);
@@ -895,7 +902,7 @@ mod tests {
             })
         };
         let knn = KnnParams { confirm_after: 1, ..KnnParams::default() };
-        let mut stage = SaliencyStage::new(SaliencyParams::default(), knn).unwrap();
+        let mut stage = SaliencyStage::new(SaliencyParams::planetary(), knn).unwrap();
         let first = stage.step(&frame(0.0));
         assert_eq!(first.len(), 2, "{:?}", stage.last_detections());
         let second = stage.step_with(&frame(6.0), &Prediction::Offset([6.0, 0.0]));
