@@ -59,3 +59,24 @@ fn write_keypoints_and_maps() {
     }
     eprintln!("total {total}");
 }
+
+/// A profiling target (a developer tool): `SAL_ITERS` (default 10) maps and blob extractions
+/// of the peers' `gravel.png` with the parameters of the environment, sequential
+/// (`parallel: false`) unless `SAL_PAR` is set, e.g. under
+/// `valgrind --tool=callgrind TEST_BINARY profile_gravel --ignored`.
+#[test]
+#[ignore = "a developer tool"]
+fn profile_gravel() {
+    let path = saliency_common::images_dir().join("gravel.png");
+    let Ok(img) = pmslam_features::gray::load_gray(&path) else { return };
+    let mut p = saliency_common::params_from_env(SaliencyParams::default());
+    p.parallel = env("SAL_PAR").is_some();
+    let iters: usize = env("SAL_ITERS").and_then(|v| v.parse().ok()).unwrap_or(10);
+    let mut sal = Saliency::new(p).unwrap();
+    let mut n = 0;
+    for _ in 0..iters {
+        sal.compute(&img);
+        n += sal.blobs().len();
+    }
+    eprintln!("{n} blobs over {iters} runs");
+}

@@ -51,8 +51,9 @@ pub enum Threshold {
 pub struct BlobParams {
     /// Foreground threshold. Default `Stable { delta: 0.02, max_variation: 1.0, min_diversity:
     /// 0.2, disjoint: true }` (Δ about VLFeat's 5 of 255 grey levels): one-to-one
-    /// repeatability 0.612 over the peers' 15 warped pairs with 216 blobs per image, against
-    /// 0.490 and 104 for `Relative(0.4)`, the best relative cut (0.3-0.6 tried), and 0.534 for
+    /// repeatability 0.612 over the peers' 15 warped pairs with 216 blobs per image at blob
+    /// level 1 (0.622 and 285 at level 2, the default), against 0.490 and 104 for
+    /// `Relative(0.4)` at level 1, the best relative cut (0.3-0.6 tried), and 0.534 for
     /// OpenCV's fine-grained saliency blobs (`tests/saliency_repeatability.rs`).
     pub threshold: Threshold,
     /// Smallest blob kept, in full-resolution pixels (> 0). Default 16.

@@ -128,7 +128,8 @@ pub struct SaliencyParams {
     /// side, keeps blobs of rocks a few pixels wide). Default 2.
     pub map_level: usize,
     /// Pyramid level the blobs are cut at, `0..=map_level` (the map is resampled bilinearly).
-    /// Default 1.
+    /// Default 2, the map's own grid (the stable regions repeat as well there as at level 1,
+    /// 0.622 against 0.612 over the peers' 15 pairs, for a quarter of the cost).
     pub blob_level: usize,
     /// The orientation channel's filter.
     pub gabor: GaborParams,
@@ -160,7 +161,7 @@ impl Default for SaliencyParams {
         Self {
             equalisation: ContrastEqualisation::default(),
             map_level: 2,
-            blob_level: 1,
+            blob_level: 2,
             gabor: GaborParams::default(),
             weights: ChannelWeights::default(),
             normalisation: MapNormalisation::default(),
@@ -179,10 +180,12 @@ impl SaliencyParams {
     /// amplifies ground texture into blobs: precision 0.25 with histogram equalisation), a low
     /// relative threshold (0.15 of the maximum, so rocks far from the strongest one are kept)
     /// and blobs whose intensity varies (standard deviation >= 0.05: a rock's sunlit face and
-    /// shadow) to drop smooth ground patches. The defaults are tuned on the peers' photographs.
+    /// shadow) to drop smooth ground patches, cut at level 1 (half the frame's side: rocks of
+    /// 8 px are 4 cells wide). The defaults are tuned on the peers' photographs.
     #[must_use]
     pub fn planetary() -> Self {
-        let mut p = Self { equalisation: ContrastEqualisation::Off, ..Self::default() };
+        let mut p =
+            Self { equalisation: ContrastEqualisation::Off, blob_level: 1, ..Self::default() };
         p.blobs.threshold = Threshold::Relative(0.15);
         p.blobs.min_intensity_std = 0.05;
         p
@@ -858,11 +861,18 @@ mod tests {
 
     #[test]
     fn the_rock_is_the_most_salient_blob() {
-        let blobs = Saliency::new(SaliencyParams::default()).unwrap().detect(&textured(200, 150));
-        let b = &blobs[0];
-        // Disc of radius 12 at (90, 70); the centroid is weighted by saliency at level 1
-        // (2 px cells), so allow 3 px.
-        assert!((b.centroid[0] - 90.0).abs() < 3.0 && (b.centroid[1] - 70.0).abs() < 3.0, "{b:?}");
+        // Disc of radius 12 at (90, 70); the centroid is weighted by saliency at level 1 or 2
+        // (2 or 4 px cells), so allow 3 px.
+        for params in [SaliencyParams::default(), SaliencyParams::planetary()] {
+            let blobs = Saliency::new(params.clone()).unwrap().detect(&textured(200, 150));
+            let b = &blobs[0];
+            let near = (b.centroid[0] - 90.0).abs() < 3.0 && (b.centroid[1] - 70.0).abs() < 3.0;
+            assert!(near, "{b:?}");
+            assert!(b.ground_contact[1] > b.centroid[1], "{b:?}");
+        }
+        // The one cut of `planetary()` takes the whole disc: its lowest row is near the rim
+        // (y = 82). The default's most stable region of this smooth bump is its core.
+        let b = Saliency::new(SaliencyParams::planetary()).unwrap().detect(&textured(200, 150))[0];
         assert!(b.ground_contact[1] > 75.0, "{b:?}");
     }
 

@@ -124,48 +124,68 @@ pub(crate) fn stable_regions(
         let (lo, hi) = (s.start[b] as usize, s.start[b + 1] as usize);
         for k in lo..hi {
             let px = s.order[k];
-            s.parent[px as usize] = px;
-            s.size[px as usize] = 1;
-            s.node_of_root[px as usize] = touch(&mut s.nodes, NONE, level, px);
-            let (x, y) = (px as usize % w, px as usize / w);
+            let pxu = px as usize;
+            s.parent[pxu] = px;
+            s.size[pxu] = 1;
+            // A component first seen at this level gets its node at the end of the level.
+            s.node_of_root[pxu] = NONE;
+            let mut rp = px;
+            let (x, y) = (pxu % w, pxu / w);
+            let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
             for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
-                    let q = (yy * w + xx) as u32;
-                    if s.parent[q as usize] == NONE {
+                for q in yy * w + x0..=yy * w + x1 {
+                    if s.parent[q] == NONE {
                         continue;
                     }
-                    let (ra, rb) = (find(&mut s.parent, px), find(&mut s.parent, q));
-                    if ra == rb {
+                    let rq = find(&mut s.parent, q as u32);
+                    if rq == rp {
                         continue;
                     }
-                    let na = touch(&mut s.nodes, s.node_of_root[ra as usize], level, ra);
-                    let nb = touch(&mut s.nodes, s.node_of_root[rb as usize], level, rb);
+                    let na = lift(&mut s.nodes, s.node_of_root[rp as usize], level, rp);
+                    let nb = lift(&mut s.nodes, s.node_of_root[rq as usize], level, rq);
                     // Union by size, ties to the smaller index: deterministic.
-                    let (sa, sb) = (s.size[ra as usize], s.size[rb as usize]);
-                    let (root, other, n_root, n_other) = if sa > sb || (sa == sb && ra < rb) {
-                        (ra, rb, na, nb)
+                    let (sa, sb) = (s.size[rp as usize], s.size[rq as usize]);
+                    let (root, other, n_root, n_other) = if sa > sb || (sa == sb && rp < rq) {
+                        (rp, rq, na, nb)
                     } else {
-                        (rb, ra, nb, na)
+                        (rq, rp, nb, na)
                     };
                     s.parent[other as usize] = root;
                     s.size[root as usize] = sa + sb;
-                    s.nodes[n_other as usize].parent = n_root;
-                    s.nodes[n_other as usize].alias = true;
-                    s.node_of_root[root as usize] = n_root;
+                    let merged = match (n_root, n_other) {
+                        (NONE, n) | (n, NONE) => n,
+                        (n, o) => {
+                            s.nodes[o as usize].parent = n;
+                            s.nodes[o as usize].alias = true;
+                            n
+                        }
+                    };
+                    s.node_of_root[root as usize] = merged;
+                    rp = root;
                 }
             }
         }
         for k in lo..hi {
-            let r = find(&mut s.parent, s.order[k]);
-            let node = s.node_of_root[r as usize];
-            s.nodes[node as usize].area = s.size[r as usize];
+            let r = find(&mut s.parent, s.order[k]) as usize;
+            let mut node = s.node_of_root[r];
+            if node == NONE {
+                node = touch(&mut s.nodes, NONE, level, r as u32);
+                s.node_of_root[r] = node;
+            }
+            s.nodes[node as usize].area = s.size[r];
         }
     }
     select(p, s)
 }
 
+/// [`touch`], except that a component new at this level (`current` NONE) stays without a
+/// node until the level is complete.
+fn lift(nodes: &mut Vec<Node>, current: u32, level: u16, seed: u32) -> u32 {
+    if current == NONE { NONE } else { touch(nodes, current, level, seed) }
+}
+
 /// The node of a component touched at `level`: its current node if that is of this level,
-/// else a new node of this level above it.
+/// else a new node of this level above it (a new root node when `current` is NONE).
 fn touch(nodes: &mut Vec<Node>, current: u32, level: u16, seed: u32) -> u32 {
     if current != NONE && nodes[current as usize].level == level {
         return current;
