@@ -1,6 +1,6 @@
 //! Saliency speed on the peers' timing image (`../shared/peers/vision/images/gravel.png`,
-//! 512x512): the map alone and map + blobs, sequential (`parallel: false`) and on one- and
-//! two-thread rayon pools. Falls back to a synthetic texture when the image is absent.
+//! 512x512), default parameters (the photographs' tuning): the map alone and map + blobs,
+//! sequential (`parallel: false`) and on one- and two-thread rayon pools. Falls back to a synthetic texture when the image is absent.
 #![allow(clippy::unwrap_used, reason = "a benchmark")]
 
 use std::path::PathBuf;
@@ -37,6 +37,9 @@ fn bench(c: &mut Criterion) {
     for threads in [1usize, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let mut par = Saliency::new(SaliencyParams::default()).unwrap();
+        group.bench_function(format!("map_rayon_{threads}t"), |b| {
+            pool.install(|| b.iter(|| par.compute(&img)));
+        });
         group.bench_function(format!("map_blobs_rayon_{threads}t"), |b| {
             pool.install(|| b.iter(|| par.detect(&img)));
         });

@@ -316,7 +316,7 @@ pub(crate) fn extract(
             min_area: 0,
             max_area: 0,
         };
-        return extract_stable(map, intensity, level, full, params, s, max, delta, mp);
+        return extract_stable(map, intensity, level, full, params, s, max, delta, mp, parallel);
     }
     if let Some(t) = global
         && parallel
@@ -404,6 +404,7 @@ fn extract_stable(
     max: f32,
     delta: f32,
     mp: MserParams,
+    parallel: bool,
 ) -> Vec<Blob> {
     let (w, h) = (map.w, map.h);
     let step = (1usize << level) as f64;
@@ -415,7 +416,7 @@ fn extract_stable(
         max_area: (params.max_area_px / pixel_area).floor().min(f64::from(u32::MAX)) as u32,
         ..mp
     };
-    let regions = stable_regions(map, max, &mp, &mut s.mser);
+    let regions = stable_regions(map, max, &mp, &mut s.mser, parallel);
     let q = &s.mser.q;
     s.labels.clear();
     s.labels.resize(w * h, 0);

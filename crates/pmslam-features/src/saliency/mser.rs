@@ -26,15 +26,34 @@ struct Node {
     alias: bool,
 }
 
-/// Scratch of [`stable_regions`].
+/// One band of rows: its component tree, built alone.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct MserScratch {
-    pub q: Vec<u16>,
+struct Band {
     order: Vec<u32>,
     start: Vec<u32>,
     parent: Vec<u32>,
     size: Vec<u32>,
     node_of_root: Vec<u32>,
+    nodes: Vec<Node>,
+    /// Pixels whose own level's component is the node (not counting descendants).
+    own: Vec<u32>,
+    /// The smallest (whole-map) pixel index among them.
+    min_px: Vec<u32>,
+    /// Per band pixel: its node (NONE at level 0).
+    pixel_node: Vec<u32>,
+}
+
+/// Scratch of [`stable_regions`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct MserScratch {
+    pub q: Vec<u16>,
+    bands: [Band; 2],
+    /// The joined tree before it is put in canonical order.
+    joined: Vec<Node>,
+    own: Vec<u32>,
+    min_px: Vec<u32>,
+    link: Vec<u32>,
+    rank: Vec<u32>,
     nodes: Vec<Node>,
     var: Vec<f32>,
     child_min: Vec<f32>,
@@ -81,101 +100,302 @@ pub(crate) fn quantise(map: &Plane, max: f32, q: &mut Vec<u16>) {
     q.extend(map.data.iter().map(|&v| ((v * k) as usize).min(LEVELS - 1) as u16));
 }
 
-/// The maximally stable bright regions of `map` (`max` its maximum, > 0), in tree order
-/// (children before parents). `s.q` holds the quantised map afterwards.
+/// Rows per band below which the map is not split.
+const MIN_BAND_ROWS: usize = 16;
+
+/// The maximally stable bright regions of `map` (`max` its maximum, > 0). `s.q` holds the
+/// quantised map afterwards. Maps of 32 rows or more are cut into two bands of rows whose
+/// trees are built apart (on two rayon tasks when `parallel`) and joined along the seam
+/// (Wilkinson et al., "Concurrent computation of attribute filters on shared memory parallel
+/// machines", PAMI 2008); the joined tree is put in a canonical order, so the regions do not
+/// depend on the split or the threads.
 pub(crate) fn stable_regions(
     map: &Plane,
     max: f32,
     p: &MserParams,
     s: &mut MserScratch,
+    parallel: bool,
+) -> Vec<Region> {
+    let mid = if map.h >= 2 * MIN_BAND_ROWS { map.h / 2 } else { map.h };
+    regions_split_at(map, max, p, s, parallel, mid)
+}
+
+/// [`stable_regions`] with the bands split at row `mid` (`1..=h`; `h`: one band).
+fn regions_split_at(
+    map: &Plane,
+    max: f32,
+    p: &MserParams,
+    s: &mut MserScratch,
+    parallel: bool,
+    mid: usize,
 ) -> Vec<Region> {
     let (w, h) = (map.w, map.h);
-    let n = w * h;
     quantise(map, max, &mut s.q);
+    let q = &s.q;
+    let [top, bottom] = &mut s.bands;
+    if parallel && mid < h {
+        rayon::join(|| build_band(q, w, 0, mid, top), || build_band(q, w, mid, h, bottom));
+    } else {
+        build_band(q, w, 0, mid, top);
+        build_band(q, w, mid, h, bottom);
+    }
+    join_bands(s, w, mid, h);
+    canonical(s);
+    select(p, s)
+}
+
+/// The component tree of rows `y0..y1` alone (pixel indices of the whole map).
+fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
+    let n = w * (y1 - y0);
+    let off = y0 * w;
+    let q = &q[off..off + n];
+    let h = y1 - y0;
     // Counting sort by level, high to low; pixel index ascending within a level.
-    s.start.clear();
-    s.start.resize(LEVELS + 1, 0);
-    for &l in &s.q {
-        s.start[LEVELS - 1 - l as usize + 1] += 1;
+    b.start.clear();
+    b.start.resize(LEVELS + 1, 0);
+    for &l in q {
+        b.start[LEVELS - 1 - l as usize + 1] += 1;
     }
     for i in 0..LEVELS {
-        s.start[i + 1] += s.start[i];
+        b.start[i + 1] += b.start[i];
     }
-    s.order.clear();
-    s.order.resize(n, 0);
+    b.order.clear();
+    b.order.resize(n, 0);
     {
-        let mut next = s.start.clone();
-        for (i, &l) in s.q.iter().enumerate() {
-            let b = LEVELS - 1 - l as usize;
-            s.order[next[b] as usize] = i as u32;
-            next[b] += 1;
+        let mut next = b.start.clone();
+        for (i, &l) in q.iter().enumerate() {
+            let k = LEVELS - 1 - l as usize;
+            b.order[next[k] as usize] = i as u32;
+            next[k] += 1;
         }
     }
-    s.parent.clear();
-    s.parent.resize(n, NONE);
-    s.size.clear();
-    s.size.resize(n, 0);
-    s.node_of_root.clear();
-    s.node_of_root.resize(n, NONE);
-    s.nodes.clear();
+    b.parent.clear();
+    b.parent.resize(n, NONE);
+    b.size.clear();
+    b.size.resize(n, 0);
+    b.node_of_root.clear();
+    b.node_of_root.resize(n, NONE);
+    b.pixel_node.clear();
+    b.pixel_node.resize(n, NONE);
+    b.nodes.clear();
+    b.own.clear();
+    b.min_px.clear();
     // Levels LEVELS - 1 down to 1 (level 0 is the background).
-    for b in 0..LEVELS - 1 {
-        let level = (LEVELS - 1 - b) as u16;
-        let (lo, hi) = (s.start[b] as usize, s.start[b + 1] as usize);
-        for k in lo..hi {
-            let px = s.order[k];
+    for k in 0..LEVELS - 1 {
+        let level = (LEVELS - 1 - k) as u16;
+        let (lo, hi) = (b.start[k] as usize, b.start[k + 1] as usize);
+        for &px in &b.order[lo..hi] {
             let pxu = px as usize;
-            s.parent[pxu] = px;
-            s.size[pxu] = 1;
+            b.parent[pxu] = px;
+            b.size[pxu] = 1;
             // A component first seen at this level gets its node at the end of the level.
-            s.node_of_root[pxu] = NONE;
+            b.node_of_root[pxu] = NONE;
             let mut rp = px;
             let (x, y) = (pxu % w, pxu / w);
             let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
             for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-                for q in yy * w + x0..=yy * w + x1 {
-                    if s.parent[q] == NONE {
+                for qi in yy * w + x0..=yy * w + x1 {
+                    if b.parent[qi] == NONE {
                         continue;
                     }
-                    let rq = find(&mut s.parent, q as u32);
+                    let rq = find(&mut b.parent, qi as u32);
                     if rq == rp {
                         continue;
                     }
-                    let na = lift(&mut s.nodes, s.node_of_root[rp as usize], level, rp);
-                    let nb = lift(&mut s.nodes, s.node_of_root[rq as usize], level, rq);
+                    let na = lift(&mut b.nodes, b.node_of_root[rp as usize], level, rp);
+                    let nb = lift(&mut b.nodes, b.node_of_root[rq as usize], level, rq);
                     // Union by size, ties to the smaller index: deterministic.
-                    let (sa, sb) = (s.size[rp as usize], s.size[rq as usize]);
+                    let (sa, sb) = (b.size[rp as usize], b.size[rq as usize]);
                     let (root, other, n_root, n_other) = if sa > sb || (sa == sb && rp < rq) {
                         (rp, rq, na, nb)
                     } else {
                         (rq, rp, nb, na)
                     };
-                    s.parent[other as usize] = root;
-                    s.size[root as usize] = sa + sb;
+                    b.parent[other as usize] = root;
+                    b.size[root as usize] = sa + sb;
                     let merged = match (n_root, n_other) {
                         (NONE, n) | (n, NONE) => n,
                         (n, o) => {
-                            s.nodes[o as usize].parent = n;
-                            s.nodes[o as usize].alias = true;
+                            b.nodes[o as usize].parent = n;
+                            b.nodes[o as usize].alias = true;
                             n
                         }
                     };
-                    s.node_of_root[root as usize] = merged;
+                    b.node_of_root[root as usize] = merged;
                     rp = root;
                 }
             }
         }
-        for k in lo..hi {
-            let r = find(&mut s.parent, s.order[k]) as usize;
-            let mut node = s.node_of_root[r];
+        for &px in &b.order[lo..hi] {
+            let r = find(&mut b.parent, px) as usize;
+            let mut node = b.node_of_root[r];
             if node == NONE {
-                node = touch(&mut s.nodes, NONE, level, r as u32);
-                s.node_of_root[r] = node;
+                node = touch(&mut b.nodes, NONE, level, r as u32);
+                b.node_of_root[r] = node;
             }
-            s.nodes[node as usize].area = s.size[r];
+            b.nodes[node as usize].area = b.size[r];
+            b.pixel_node[px as usize] = node;
         }
     }
-    select(p, s)
+    // Own pixels and their smallest index, per node.
+    b.own.resize(b.nodes.len(), 0);
+    b.min_px.resize(b.nodes.len(), NONE);
+    for (i, &node) in b.pixel_node.iter().enumerate() {
+        if node != NONE {
+            b.own[node as usize] += 1;
+            b.min_px[node as usize] = b.min_px[node as usize].min((off + i) as u32);
+        }
+    }
+}
+
+/// The representative of node `i` (itself unless it was merged into a node of its level).
+fn canon(link: &mut [u32], mut i: u32) -> u32 {
+    while link[i as usize] != i {
+        let g = link[link[i as usize] as usize];
+        link[i as usize] = g;
+        i = g;
+    }
+    i
+}
+
+/// The bands' trees as one (`s.joined`, `s.own`, `s.min_px`, `s.link`): the bottom band's
+/// nodes follow the top's, and the two are joined at every 8-connected pair across the seam
+/// between rows `mid - 1` and `mid`.
+fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
+    let [top, bottom] = &s.bands;
+    let nt = top.nodes.len() as u32;
+    s.joined.clear();
+    s.joined.extend(top.nodes.iter().copied());
+    s.joined.extend(bottom.nodes.iter().map(|n| Node {
+        parent: if n.parent == NONE { NONE } else { n.parent + nt },
+        seed: n.seed + (mid * w) as u32,
+        ..*n
+    }));
+    s.own.clear();
+    s.own.extend(top.own.iter().chain(&bottom.own).copied());
+    s.min_px.clear();
+    s.min_px.extend(top.min_px.iter().chain(&bottom.min_px).copied());
+    // Same-level merges inside a band are links; a node's parent is read through them.
+    s.link.clear();
+    s.link.extend(
+        s.joined.iter().enumerate().map(|(i, n)| if n.alias { n.parent } else { i as u32 }),
+    );
+    if mid == 0 || mid >= h {
+        return;
+    }
+    let (nodes, link) = (&mut s.joined, &mut s.link);
+    let up_row = &top.pixel_node[(mid - 1) * w..mid * w];
+    let down_row = &bottom.pixel_node[..w];
+    for (x, &a) in up_row.iter().enumerate() {
+        if a == NONE {
+            continue;
+        }
+        for &b in &down_row[x.saturating_sub(1)..=(x + 1).min(w - 1)] {
+            if b == NONE {
+                continue;
+            }
+            // Wilkinson's merge: walk the two ancestor chains up, threading each node of
+            // one chain in below the first node of the other that is not above its level.
+            let (mut x0, mut y0) = (canon(link, a), canon(link, b + nt));
+            if nodes[x0 as usize].level < nodes[y0 as usize].level {
+                std::mem::swap(&mut x0, &mut y0);
+            }
+            let (mut xn, mut yn) = (x0, y0);
+            while yn != NONE {
+                xn = canon(link, xn);
+                yn = canon(link, yn);
+                if xn == yn {
+                    break;
+                }
+                let pz = nodes[xn as usize].parent;
+                let z = if pz == NONE { NONE } else { canon(link, pz) };
+                if z != NONE && nodes[z as usize].level >= nodes[yn as usize].level {
+                    xn = z;
+                    continue;
+                }
+                if nodes[xn as usize].level == nodes[yn as usize].level {
+                    // One component at this level: xn becomes part of yn.
+                    link[xn as usize] = yn;
+                    nodes[xn as usize].alias = true;
+                } else {
+                    nodes[xn as usize].parent = yn;
+                }
+                xn = yn;
+                yn = z;
+            }
+        }
+    }
+}
+
+/// `s.nodes`: the joined tree's real nodes sorted by level (high first), then by their
+/// smallest pixel, with areas and seeds recomputed: the same tree however it was built.
+fn canonical(s: &mut MserScratch) {
+    let m = s.joined.len();
+    for i in 0..m {
+        if s.joined[i].alias {
+            let c = canon(&mut s.link, i as u32) as usize;
+            s.own[c] += s.own[i];
+            s.min_px[c] = s.min_px[c].min(s.min_px[i]);
+        }
+    }
+    // Real parents; the real nodes by level (counting sort, index order within a level).
+    let mut count = [0u32; LEVELS + 1];
+    for i in 0..m {
+        if !s.joined[i].alias {
+            let pz = s.joined[i].parent;
+            s.joined[i].parent = if pz == NONE { NONE } else { canon(&mut s.link, pz) };
+            count[LEVELS - s.joined[i].level as usize] += 1;
+        }
+    }
+    for l in 0..LEVELS {
+        count[l + 1] += count[l];
+    }
+    let real = count[LEVELS] as usize;
+    let mut by_level = vec![0u32; real];
+    {
+        let mut next = count;
+        for i in 0..m {
+            if !s.joined[i].alias {
+                let k = LEVELS - 1 - s.joined[i].level as usize;
+                by_level[next[k] as usize] = i as u32;
+                next[k] += 1;
+            }
+        }
+    }
+    // Areas and smallest pixels up the tree (children are above their parents' level).
+    for &i in &by_level {
+        s.joined[i as usize].area = s.own[i as usize];
+    }
+    for &i in &by_level {
+        let i = i as usize;
+        let pz = s.joined[i].parent;
+        if pz != NONE {
+            let (a, mp) = (s.joined[i].area, s.min_px[i]);
+            s.joined[pz as usize].area += a;
+            s.min_px[pz as usize] = s.min_px[pz as usize].min(mp);
+        }
+    }
+    // Within a level, by smallest pixel (distinct: regions of one level are disjoint).
+    for l in 0..LEVELS {
+        let (lo, hi) = (count[l] as usize, count[l + 1] as usize);
+        by_level[lo..hi].sort_unstable_by_key(|&i| s.min_px[i as usize]);
+    }
+    s.rank.clear();
+    s.rank.resize(m, NONE);
+    for (r, &i) in by_level.iter().enumerate() {
+        s.rank[i as usize] = r as u32;
+    }
+    s.nodes.clear();
+    s.nodes.extend(by_level.iter().map(|&i| {
+        let n = s.joined[i as usize];
+        Node {
+            level: n.level,
+            area: n.area,
+            parent: if n.parent == NONE { NONE } else { s.rank[n.parent as usize] },
+            seed: s.min_px[i as usize],
+            alias: false,
+        }
+    }));
 }
 
 /// [`touch`], except that a component new at this level (`current` NONE) stays without a
@@ -447,8 +667,16 @@ mod tests {
                     max_area: 400,
                 };
                 let mut s = MserScratch::default();
-                let fast = stable_regions(&map, max, &p, &mut s);
+                let fast = stable_regions(&map, max, &p, &mut s, false);
                 let q = s.q.clone();
+                // Two bands joined along any seam, built on one or two threads: the same
+                // regions as one band.
+                for mid in [1, 7, 10, 19] {
+                    for par in [false, true] {
+                        let split = regions_split_at(&map, max, &p, &mut s, par, mid);
+                        assert_eq!(split, fast, "seed {seed}, delta {delta}, seam {mid}");
+                    }
+                }
                 let mut got: Vec<(u16, Vec<usize>)> =
                     fast.iter().map(|r| (r.level, pixels_of(&q, w, h, r))).collect();
                 for (r, g) in fast.iter().zip(&got) {
@@ -472,7 +700,13 @@ mod tests {
                     want.sort();
                     assert!(want.len() > 2, "{}", want.len());
                     assert_eq!(got, want, "seed {seed}, delta {delta}");
-                    let d = stable_regions(&map, max, &MserParams { disjoint: true, ..p }, &mut s);
+                    let d = stable_regions(
+                        &map,
+                        max,
+                        &MserParams { disjoint: true, ..p },
+                        &mut s,
+                        true,
+                    );
                     let mut got_d: Vec<(u16, Vec<usize>)> =
                         d.iter().map(|r| (r.level, pixels_of(&s.q, w, h, r))).collect();
                     got_d.sort();
@@ -482,8 +716,13 @@ mod tests {
                 } else {
                     // Diversity only removes regions, and no kept region nests in another
                     // kept one of almost the same area.
-                    let all =
-                        stable_regions(&map, max, &MserParams { min_diversity: 0.0, ..p }, &mut s);
+                    let all = stable_regions(
+                        &map,
+                        max,
+                        &MserParams { min_diversity: 0.0, ..p },
+                        &mut s,
+                        false,
+                    );
                     assert!(fast.len() <= all.len() && fast.iter().all(|r| all.contains(r)));
                     for a in &got {
                         for b in &got {
@@ -493,6 +732,45 @@ mod tests {
                             }
                         }
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn joined_bands_give_the_tree_of_one_band_on_textured_maps() {
+        // Many components crossing the seam at many levels: a hashed texture, blurred a
+        // little so that the components are not all single pixels.
+        let (w, h) = (61, 64);
+        for seed in 0..3u32 {
+            let hash = |x: usize, y: usize| {
+                let v = (x as u32).wrapping_mul(2_654_435_761)
+                    ^ (y as u32 + seed * 977).wrapping_mul(40_503);
+                (v.wrapping_mul(2_246_822_519) >> 16) as f32 / 65_536.0
+            };
+            let map = Plane::from_fn(w, h, |x, y| {
+                let mut acc = 0.0;
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    acc += hash(x + dx, y + dy);
+                }
+                acc + 0.5 * ((x as f32 * 0.3).sin() * (y as f32 * 0.2).cos())
+            });
+            let max = map.max();
+            for disjoint in [false, true] {
+                let p = MserParams {
+                    delta: 6,
+                    max_variation: 2.0,
+                    min_diversity: 0.1,
+                    disjoint,
+                    min_area: 1,
+                    max_area: 4000,
+                };
+                let mut s = MserScratch::default();
+                let one = regions_split_at(&map, max, &p, &mut s, false, h);
+                assert!(one.len() > 20, "{}", one.len());
+                for mid in [1, 2, 31, 32, 63] {
+                    let two = regions_split_at(&map, max, &p, &mut s, true, mid);
+                    assert_eq!(two, one, "seed {seed}, seam {mid}, disjoint {disjoint}");
                 }
             }
         }
@@ -513,7 +791,7 @@ mod tests {
             min_area: 4,
             max_area: 500,
         };
-        let r = stable_regions(&map, 1.0, &p, &mut MserScratch::default());
+        let r = stable_regions(&map, 1.0, &p, &mut MserScratch::default(), true);
         assert_eq!(r.len(), 1, "{r:?}");
         assert_eq!(r[0].area, 36);
     }
