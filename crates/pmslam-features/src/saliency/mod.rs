@@ -414,7 +414,7 @@ impl Saliency {
         }
         let lut = self.lut(frame.as_raw());
         let base = &mut self.intensity[0];
-        base.reset(w as usize, h as usize);
+        base.resize(w as usize, h as usize);
         let raw = frame.as_raw();
         plane::for_rows(self.params.parallel, &mut base.data, w as usize, |y, row| {
             let src = &raw[y * row.len()..(y + 1) * row.len()];
@@ -477,7 +477,7 @@ impl Saliency {
         let (bl, ml) = (self.params.blob_level, self.params.map_level);
         let map = if bl < ml {
             let (w, h) = (self.intensity[bl].w, self.intensity[bl].h);
-            self.blob_map.reset(w, h);
+            self.blob_map.resize(w, h);
             upsample(
                 self.params.parallel,
                 &self.map,
@@ -603,7 +603,7 @@ impl Saliency {
                     &mut job.ay,
                 );
                 normalise(&mut job.at_centre, floor, how);
-                job.out.reset(map_w, map_h);
+                job.out.resize(map_w, map_h);
                 if gc == ml {
                     job.out.data.copy_from_slice(&job.at_centre.data);
                 } else {
@@ -627,7 +627,7 @@ impl Saliency {
         for c in &mut self.conspicuity {
             c.reset(map_w, map_h);
         }
-        for angle in 0..ORIENTATIONS_DEG.len() {
+        for angle in 0..if orientation { ORIENTATIONS_DEG.len() } else { 0 } {
             self.angle_sum.reset(map_w, map_h);
             for job in self.jobs.iter().filter(|j| j.source == Source::Orientation(angle)) {
                 add(&mut self.angle_sum, &job.out);

@@ -48,6 +48,14 @@ impl Plane {
         self.data.resize(w * h, 0.0);
     }
 
+    /// Resizes to `w x h` keeping the allocation and whatever values are there, for an
+    /// operation that writes every pixel (no zero fill).
+    pub fn resize(&mut self, w: usize, h: usize) {
+        self.w = w;
+        self.h = h;
+        self.data.resize(w * h, 0.0);
+    }
+
     pub fn max(&self) -> f32 {
         self.data.iter().copied().fold(0.0f32, f32::max)
     }
@@ -78,11 +86,11 @@ fn clamp_index(i: isize, n: usize) -> usize {
 pub(crate) fn reduce(parallel: bool, src: &Plane, dst: &mut Plane, tmp: &mut Plane) {
     let (w, h) = (src.w, src.h);
     let (dw, dh) = (w.div_ceil(2), h.div_ceil(2));
-    dst.reset(dw, dh);
+    dst.resize(dw, dh);
     if dw == 0 || dh == 0 {
         return;
     }
-    tmp.reset(dw, h);
+    tmp.resize(dw, h);
     for_rows(parallel, &mut tmp.data, dw, |y, out| {
         let row = &src.data[y * w..(y + 1) * w];
         for (i, o) in out.iter_mut().enumerate() {
@@ -97,11 +105,19 @@ pub(crate) fn reduce(parallel: bool, src: &Plane, dst: &mut Plane, tmp: &mut Pla
     let tmp = &*tmp;
     for_rows(parallel, &mut dst.data, dw, |j, out| {
         let c = 2 * j as isize;
+        // The first tap assigns (the sum 0 + k v is k v: the same values as accumulating
+        // onto zeros, without zeroing the plane first).
         for (t, k) in REDUCE_KERNEL.iter().enumerate() {
             let y = clamp_index(c + t as isize - 2, h);
             let row = &tmp.data[y * dw..(y + 1) * dw];
-            for (o, v) in out.iter_mut().zip(row) {
-                *o += k * v;
+            if t == 0 {
+                for (o, v) in out.iter_mut().zip(row) {
+                    *o = k * v;
+                }
+            } else {
+                for (o, v) in out.iter_mut().zip(row) {
+                    *o += k * v;
+                }
             }
         }
     });
@@ -118,8 +134,8 @@ pub(crate) fn atrous(
     dilation: usize,
 ) {
     let (w, h) = (src.w, src.h);
-    dst.reset(w, h);
-    tmp.reset(w, h);
+    dst.resize(w, h);
+    tmp.resize(w, h);
     if w == 0 || h == 0 {
         return;
     }
@@ -139,8 +155,14 @@ pub(crate) fn atrous(
         for (t, k) in REDUCE_KERNEL.iter().enumerate() {
             let yy = clamp_index(y as isize + (t as isize - 2) * d, h);
             let row = &tmp.data[yy * w..(yy + 1) * w];
-            for (o, v) in out.iter_mut().zip(row) {
-                *o += k * v;
+            if t == 0 {
+                for (o, v) in out.iter_mut().zip(row) {
+                    *o = k * v;
+                }
+            } else {
+                for (o, v) in out.iter_mut().zip(row) {
+                    *o += k * v;
+                }
             }
         }
     });
@@ -207,7 +229,7 @@ pub(crate) fn centre_surround(
     ax: &mut Axis,
     ay: &mut Axis,
 ) {
-    dst.reset(centre.w, centre.h);
+    dst.resize(centre.w, centre.h);
     upsample(false, surround, factor, dst, ax, ay);
     for (d, c) in dst.data.iter_mut().zip(&centre.data) {
         *d = (c - *d).abs();
