@@ -418,13 +418,9 @@ fn touch(nodes: &mut Vec<Node>, current: u32, level: u16, seed: u32) -> u32 {
     m
 }
 
-/// The first real (non-alias) ancestor of node `i`.
+/// The parent of node `i` of the canonical tree (which has no alias nodes).
 fn real_parent(nodes: &[Node], i: usize) -> u32 {
-    let mut p = nodes[i].parent;
-    while p != NONE && nodes[p as usize].alias {
-        p = nodes[p as usize].parent;
-    }
-    p
+    nodes[i].parent
 }
 
 fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
@@ -435,9 +431,6 @@ fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
     s.var.clear();
     s.var.resize(m, f32::INFINITY);
     for i in 0..m {
-        if nodes[i].alias {
-            continue;
-        }
         let target = i32::from(nodes[i].level) - i32::from(p.delta);
         let mut a = i as u32;
         loop {
@@ -453,9 +446,6 @@ fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
     s.child_min.clear();
     s.child_min.resize(m, f32::INFINITY);
     for i in 0..m {
-        if nodes[i].alias {
-            continue;
-        }
         let up = real_parent(nodes, i);
         if up != NONE {
             s.child_min[up as usize] = s.child_min[up as usize].min(s.var[i]);
@@ -464,9 +454,6 @@ fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
     s.keep.clear();
     s.keep.resize(m, false);
     for i in 0..m {
-        if nodes[i].alias {
-            continue;
-        }
         let up = real_parent(nodes, i);
         let v = s.var[i];
         let stable = v <= s.child_min[i] && (up == NONE || v < s.var[up as usize]);
@@ -510,7 +497,7 @@ fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
 /// then the earlier node) and the regions disjoint from it stay.
 fn disjoint(nodes: &[Node], var: &[f32], keep: &mut [bool], blocked: &mut Vec<bool>) {
     let mut cand: Vec<usize> = (0..nodes.len()).filter(|&i| keep[i]).collect();
-    cand.sort_by(|&a, &b| {
+    cand.sort_unstable_by(|&a, &b| {
         var[a].total_cmp(&var[b]).then(nodes[b].level.cmp(&nodes[a].level)).then(a.cmp(&b))
     });
     keep.fill(false);
@@ -521,16 +508,13 @@ fn disjoint(nodes: &[Node], var: &[f32], keep: &mut [bool], blocked: &mut Vec<bo
         if blocked[i] {
             continue;
         }
+        // The first blocked ancestor: if it is not accepted itself, it holds an accepted
+        // region in another branch, so none of its ancestors is accepted (they are disjoint).
         let mut a = real_parent(nodes, i);
-        let mut inside_kept = false;
-        while a != NONE {
-            if keep[a as usize] {
-                inside_kept = true;
-                break;
-            }
+        while a != NONE && !blocked[a as usize] {
             a = real_parent(nodes, a as usize);
         }
-        if inside_kept {
+        if a != NONE && keep[a as usize] {
             continue;
         }
         keep[i] = true;
