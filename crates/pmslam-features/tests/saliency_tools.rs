@@ -74,9 +74,19 @@ fn profile_gravel() {
     let iters: usize = env("SAL_ITERS").and_then(|v| v.parse().ok()).unwrap_or(10);
     let mut sal = Saliency::new(p).unwrap();
     let mut n = 0;
+    let (mut t_map, mut t_blobs) = (std::time::Duration::ZERO, std::time::Duration::ZERO);
     for _ in 0..iters {
+        let t0 = std::time::Instant::now();
         sal.compute(&img);
+        let t1 = std::time::Instant::now();
         n += sal.blobs().len();
+        t_map += t1 - t0;
+        t_blobs += t1.elapsed();
     }
-    eprintln!("{n} blobs over {iters} runs");
+    let per = |d: std::time::Duration| d.as_secs_f64() * 1e3 / iters.max(1) as f64;
+    eprintln!(
+        "{n} blobs over {iters} runs; map {:.3} ms, blobs {:.3} ms",
+        per(t_map),
+        per(t_blobs)
+    );
 }

@@ -50,7 +50,8 @@ pub enum Threshold {
 #[derive(Debug, Clone, PartialEq)]
 pub struct BlobParams {
     /// Foreground threshold. Default `Stable { delta: 0.02, max_variation: 1.0, min_diversity:
-    /// 0.2, disjoint: true }` (Δ about VLFeat's 5 of 255 grey levels): one-to-one
+    /// 0.0, disjoint: true }` (Δ about VLFeat's 5 of 255 grey levels; with disjoint regions a
+    /// minimum diversity of 0.2 changes no blob at level 2, so the pass is skipped): one-to-one
     /// repeatability 0.612 over the peers' 15 warped pairs with 216 blobs per image at blob
     /// level 1 (0.622 and 285 at level 2, the default), against 0.490 and 104 for
     /// `Relative(0.4)` at level 1, the best relative cut (0.3-0.6 tried), and 0.534 for
@@ -89,7 +90,7 @@ impl Default for BlobParams {
             threshold: Threshold::Stable {
                 delta: 0.02,
                 max_variation: 1.0,
-                min_diversity: 0.2,
+                min_diversity: 0.0,
                 disjoint: true,
             },
             min_area_px: 16.0,

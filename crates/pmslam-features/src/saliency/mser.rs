@@ -59,6 +59,8 @@ pub(crate) struct MserScratch {
     child_min: Vec<f32>,
     keep: Vec<bool>,
     blocked: Vec<bool>,
+    inside: Vec<bool>,
+    jump: Vec<u32>,
 }
 
 /// A selected region: a pixel of it and its level; the region is the 8-connected component
@@ -140,7 +142,7 @@ fn regions_split_at(
         build_band(q, w, mid, h, bottom);
     }
     join_bands(s, w, mid, h);
-    canonical(s);
+    canonical(s, p.min_diversity > 0.0);
     select(p, s)
 }
 
@@ -169,72 +171,80 @@ fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
             next[k] += 1;
         }
     }
+    // Union-find over a grid with a one-pixel border that is never added, so every pixel
+    // has the same eight neighbour offsets.
+    let pw = w + 2;
+    let np = pw * (h + 2);
     b.parent.clear();
-    b.parent.resize(n, NONE);
+    b.parent.resize(np, NONE);
     b.size.clear();
-    b.size.resize(n, 0);
+    b.size.resize(np, 0);
     b.node_of_root.clear();
-    b.node_of_root.resize(n, NONE);
+    b.node_of_root.resize(np, NONE);
     b.pixel_node.clear();
     b.pixel_node.resize(n, NONE);
     b.nodes.clear();
     b.own.clear();
     b.min_px.clear();
+    let pwi = pw as isize;
+    let offsets = [-pwi - 1, -pwi, -pwi + 1, -1, 1, pwi - 1, pwi, pwi + 1];
+    let padded = |local: u32| -> u32 {
+        let l = local as usize;
+        (l + 2 * (l / w) + pw + 1) as u32
+    };
     // Levels LEVELS - 1 down to 1 (level 0 is the background).
     for k in 0..LEVELS - 1 {
         let level = (LEVELS - 1 - k) as u16;
         let (lo, hi) = (b.start[k] as usize, b.start[k + 1] as usize);
-        for &px in &b.order[lo..hi] {
+        for &local in &b.order[lo..hi] {
+            let px = padded(local);
             let pxu = px as usize;
             b.parent[pxu] = px;
             b.size[pxu] = 1;
             // A component first seen at this level gets its node at the end of the level.
             b.node_of_root[pxu] = NONE;
             let mut rp = px;
-            let (x, y) = (pxu % w, pxu / w);
-            let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-                for qi in yy * w + x0..=yy * w + x1 {
-                    if b.parent[qi] == NONE {
-                        continue;
-                    }
-                    let rq = find(&mut b.parent, qi as u32);
-                    if rq == rp {
-                        continue;
-                    }
-                    let na = lift(&mut b.nodes, b.node_of_root[rp as usize], level, rp);
-                    let nb = lift(&mut b.nodes, b.node_of_root[rq as usize], level, rq);
-                    // Union by size, ties to the smaller index: deterministic.
-                    let (sa, sb) = (b.size[rp as usize], b.size[rq as usize]);
-                    let (root, other, n_root, n_other) = if sa > sb || (sa == sb && rp < rq) {
-                        (rp, rq, na, nb)
-                    } else {
-                        (rq, rp, nb, na)
-                    };
-                    b.parent[other as usize] = root;
-                    b.size[root as usize] = sa + sb;
-                    let merged = match (n_root, n_other) {
-                        (NONE, n) | (n, NONE) => n,
-                        (n, o) => {
-                            b.nodes[o as usize].parent = n;
-                            b.nodes[o as usize].alias = true;
-                            n
-                        }
-                    };
-                    b.node_of_root[root as usize] = merged;
-                    rp = root;
+            for d in offsets {
+                let qi = (pxu as isize + d) as usize;
+                if b.parent[qi] == NONE {
+                    continue;
                 }
+                let rq = find(&mut b.parent, qi as u32);
+                if rq == rp {
+                    continue;
+                }
+                let na = lift(&mut b.nodes, b.node_of_root[rp as usize], level, rp);
+                let nb = lift(&mut b.nodes, b.node_of_root[rq as usize], level, rq);
+                // Union by size, ties to the smaller index: deterministic.
+                let (sa, sb) = (b.size[rp as usize], b.size[rq as usize]);
+                let (root, other, n_root, n_other) = if sa > sb || (sa == sb && rp < rq) {
+                    (rp, rq, na, nb)
+                } else {
+                    (rq, rp, nb, na)
+                };
+                b.parent[other as usize] = root;
+                b.size[root as usize] = sa + sb;
+                let merged = match (n_root, n_other) {
+                    (NONE, n) | (n, NONE) => n,
+                    (n, o) => {
+                        b.nodes[o as usize].parent = n;
+                        b.nodes[o as usize].alias = true;
+                        n
+                    }
+                };
+                b.node_of_root[root as usize] = merged;
+                rp = root;
             }
         }
-        for &px in &b.order[lo..hi] {
-            let r = find(&mut b.parent, px) as usize;
+        for &local in &b.order[lo..hi] {
+            let r = find(&mut b.parent, padded(local)) as usize;
             let mut node = b.node_of_root[r];
             if node == NONE {
                 node = touch(&mut b.nodes, NONE, level, r as u32);
                 b.node_of_root[r] = node;
             }
             b.nodes[node as usize].area = b.size[r];
-            b.pixel_node[px as usize] = node;
+            b.pixel_node[local as usize] = node;
         }
     }
     // Own pixels and their smallest index, per node.
@@ -327,9 +337,12 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
     }
 }
 
-/// `s.nodes`: the joined tree's real nodes sorted by level (high first), then by their
-/// smallest pixel, with areas and seeds recomputed: the same tree however it was built.
-fn canonical(s: &mut MserScratch) {
+/// `s.nodes`: the joined tree's real nodes sorted by level (high first), with areas
+/// recomputed and each node's smallest pixel as its seed; with `ordered`, the nodes of one
+/// level are also sorted by that pixel: the same tree, in the same order, however it was
+/// built. (Only the duplicate removal visits the nodes in an order that can change the
+/// result; the variation, the stability and the disjoint selection do not depend on it.)
+fn canonical(s: &mut MserScratch, ordered: bool) {
     let m = s.joined.len();
     for i in 0..m {
         if s.joined[i].alias {
@@ -376,9 +389,8 @@ fn canonical(s: &mut MserScratch) {
         }
     }
     // Within a level, by smallest pixel (distinct: regions of one level are disjoint).
-    for l in 0..LEVELS {
-        let (lo, hi) = (count[l] as usize, count[l + 1] as usize);
-        by_level[lo..hi].sort_unstable_by_key(|&i| s.min_px[i as usize]);
+    if ordered {
+        canonical_order(s, &mut by_level);
     }
     s.rank.clear();
     s.rank.resize(m, NONE);
@@ -396,6 +408,24 @@ fn canonical(s: &mut MserScratch) {
             alias: false,
         }
     }));
+}
+
+/// Sorts `by_level` (real nodes by level, high first) by level, then smallest pixel.
+fn canonical_order(s: &MserScratch, by_level: &mut [u32]) {
+    // One sort of packed keys: level (high first), smallest pixel, node.
+    let mut keys: Vec<u128> = by_level
+        .iter()
+        .map(|&i| {
+            let n = &s.joined[i as usize];
+            (u128::from(LEVELS as u16 - 1 - n.level) << 64)
+                | (u128::from(s.min_px[i as usize]) << 32)
+                | u128::from(i)
+        })
+        .collect();
+    keys.sort_unstable();
+    for (b, k) in by_level.iter_mut().zip(&keys) {
+        *b = *k as u32;
+    }
 }
 
 /// [`touch`], except that a component new at this level (`current` NONE) stays without a
@@ -463,13 +493,15 @@ fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
             && nodes[i].area <= p.max_area;
     }
     // Duplicates: a kept region whose nearest kept ancestor is barely larger; the one with
-    // the larger variation goes (children come before parents in `nodes`).
-    for i in 0..m {
+    // the larger variation goes (children come before parents in `nodes`). None when
+    // min_diversity is 0.
+    // jump[i]: an ancestor of i with no kept node strictly between (nodes only ever leave
+    // the kept set, so the shortcuts stay valid).
+    s.jump.clear();
+    s.jump.extend(nodes.iter().map(|n| n.parent));
+    for i in (0..m).filter(|_| p.min_diversity > 0.0) {
         while s.keep[i] {
-            let mut a = real_parent(nodes, i);
-            while a != NONE && !s.keep[a as usize] {
-                a = real_parent(nodes, a as usize);
-            }
+            let a = nearest_kept(&mut s.jump, &s.keep, i);
             if a == NONE {
                 break;
             }
@@ -485,7 +517,7 @@ fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
         }
     }
     if p.disjoint {
-        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked);
+        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside);
     }
     (0..m)
         .filter(|&i| s.keep[i])
@@ -495,26 +527,60 @@ fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
 
 /// Of nested kept regions, only the most stable (smallest variation; ties: the higher level,
 /// then the earlier node) and the regions disjoint from it stay.
-fn disjoint(nodes: &[Node], var: &[f32], keep: &mut [bool], blocked: &mut Vec<bool>) {
-    let mut cand: Vec<usize> = (0..nodes.len()).filter(|&i| keep[i]).collect();
-    cand.sort_unstable_by(|&a, &b| {
-        var[a].total_cmp(&var[b]).then(nodes[b].level.cmp(&nodes[a].level)).then(a.cmp(&b))
-    });
+/// The nearest kept strict ancestor of `i` (NONE if none), following and shortening `jump`.
+fn nearest_kept(jump: &mut [u32], keep: &[bool], i: usize) -> u32 {
+    let mut a = jump[i];
+    while a != NONE && !keep[a as usize] {
+        let next = jump[a as usize];
+        jump[i] = next;
+        a = next;
+    }
+    a
+}
+
+fn disjoint(
+    nodes: &[Node],
+    var: &[f32],
+    keep: &mut [bool],
+    blocked: &mut Vec<bool>,
+    inside: &mut Vec<bool>,
+) {
+    // Variation (non-negative: its bits order like the values), then level (high first),
+    // then node, packed in one key.
+    let mut cand: Vec<u128> = (0..nodes.len())
+        .filter(|&i| keep[i])
+        .map(|i| {
+            (u128::from(var[i].to_bits()) << 64)
+                | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
+                | i as u128
+        })
+        .collect();
+    cand.sort_unstable();
     keep.fill(false);
-    // blocked[i]: i is an accepted region or one of its ancestors.
+    // blocked[i]: i is an accepted region or one of its ancestors (an upward-closed set);
+    // inside[i]: i is known to lie inside an accepted region.
     blocked.clear();
     blocked.resize(nodes.len(), false);
-    for i in cand {
+    inside.clear();
+    inside.resize(nodes.len(), false);
+    for key in cand {
+        let i = key as u32 as usize;
         if blocked[i] {
             continue;
         }
         // The first blocked ancestor: if it is not accepted itself, it holds an accepted
         // region in another branch, so none of its ancestors is accepted (they are disjoint).
         let mut a = real_parent(nodes, i);
-        while a != NONE && !blocked[a as usize] {
+        while a != NONE && !blocked[a as usize] && !inside[a as usize] {
             a = real_parent(nodes, a as usize);
         }
-        if a != NONE && keep[a as usize] {
+        if a != NONE && (keep[a as usize] || inside[a as usize]) {
+            // Inside an accepted region: so is the path up to it.
+            let mut b = i as u32;
+            while b != a && !inside[b as usize] {
+                inside[b as usize] = true;
+                b = real_parent(nodes, b as usize);
+            }
             continue;
         }
         keep[i] = true;
@@ -655,10 +721,14 @@ mod tests {
                 let q = s.q.clone();
                 // Two bands joined along any seam, built on one or two threads: the same
                 // regions as one band.
+                let sorted = |mut r: Vec<Region>| {
+                    r.sort_by_key(|r| (r.level, r.seed));
+                    r
+                };
                 for mid in [1, 7, 10, 19] {
                     for par in [false, true] {
                         let split = regions_split_at(&map, max, &p, &mut s, par, mid);
-                        assert_eq!(split, fast, "seed {seed}, delta {delta}, seam {mid}");
+                        assert_eq!(sorted(split), sorted(fast.clone()), "seed {seed}, seam {mid}");
                     }
                 }
                 let mut got: Vec<(u16, Vec<usize>)> =
@@ -752,9 +822,17 @@ mod tests {
                 let mut s = MserScratch::default();
                 let one = regions_split_at(&map, max, &p, &mut s, false, h);
                 assert!(one.len() > 20, "{}", one.len());
+                // Without the duplicate removal the order of a level's nodes is not fixed:
+                // compare the sets.
+                let p0 = MserParams { min_diversity: 0.0, ..p };
+                let mut one0 = regions_split_at(&map, max, &p0, &mut s, false, h);
+                one0.sort_by_key(|r| (r.level, r.seed));
                 for mid in [1, 2, 31, 32, 63] {
                     let two = regions_split_at(&map, max, &p, &mut s, true, mid);
                     assert_eq!(two, one, "seed {seed}, seam {mid}, disjoint {disjoint}");
+                    let mut two0 = regions_split_at(&map, max, &p0, &mut s, true, mid);
+                    two0.sort_by_key(|r| (r.level, r.seed));
+                    assert_eq!(two0, one0, "seed {seed}, seam {mid}, disjoint {disjoint}");
                 }
             }
         }
