@@ -88,6 +88,30 @@ fn blob_centroids_repeat_better_than_fine_grained_saliency() {
     assert!(rep > FINE_GRAINED_REP, "rep_1to1 {rep:.3} <= fine-grained {FINE_GRAINED_REP}");
 }
 
+/// On a 512 x 512 photograph (a map of 128 rows: the stable regions' tree is built in two
+/// bands), the blobs are the same without rayon and on one- and two-thread pools, for both
+/// tunings.
+#[test]
+fn blobs_are_bit_identical_for_one_and_two_threads() {
+    let path = images_dir().join("gravel.png");
+    let Ok(img) = load_gray(&path) else {
+        println!("note: {} is absent; skipping", path.display());
+        return;
+    };
+    for params in [SaliencyParams::default(), SaliencyParams::planetary()] {
+        let seq = Saliency::new(SaliencyParams { parallel: false, ..params.clone() })
+            .unwrap()
+            .detect(&img);
+        assert!(seq.len() > 20, "{}", seq.len());
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut sal = Saliency::new(params.clone()).unwrap();
+            let par = pool.install(|| sal.detect(&img));
+            assert_eq!(par, seq, "{threads} threads");
+        }
+    }
+}
+
 /// The metric against hand-worked cases: a covariant detector scores 1, a 4 px shift 0, and
 /// points outside the common area do not count.
 #[test]
