@@ -61,7 +61,8 @@ fn write_keypoints_and_maps() {
 }
 
 /// A profiling target (a developer tool): `SAL_ITERS` (default 10) maps and blob extractions
-/// of the peers' `gravel.png` with the parameters of the environment, sequential
+/// of the peers' `gravel.png` with the parameters of the environment (`SAL_BASE=planetary`
+/// starts from [`SaliencyParams::planetary`]), sequential
 /// (`parallel: false`) unless `SAL_PAR` is set, e.g. under
 /// `valgrind --tool=callgrind TEST_BINARY profile_gravel --ignored`.
 #[test]
@@ -69,7 +70,12 @@ fn write_keypoints_and_maps() {
 fn profile_gravel() {
     let path = saliency_common::images_dir().join("gravel.png");
     let Ok(img) = pmslam_features::gray::load_gray(&path) else { return };
-    let mut p = saliency_common::params_from_env(SaliencyParams::default());
+    let base = if env("SAL_BASE").is_some_and(|b| b == "planetary") {
+        SaliencyParams::planetary()
+    } else {
+        SaliencyParams::default()
+    };
+    let mut p = saliency_common::params_from_env(base);
     p.parallel = env("SAL_PAR").is_some();
     let iters: usize = env("SAL_ITERS").and_then(|v| v.parse().ok()).unwrap_or(10);
     let mut sal = Saliency::new(p).unwrap();
