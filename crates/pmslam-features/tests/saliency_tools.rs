@@ -79,20 +79,36 @@ fn profile_gravel() {
     p.parallel = env("SAL_PAR").is_some();
     let iters: usize = env("SAL_ITERS").and_then(|v| v.parse().ok()).unwrap_or(10);
     let mut sal = Saliency::new(p).unwrap();
+    // Inside a pool (as the criterion bench), so parallel passes do not inject work from
+    // outside it; `RAYON_NUM_THREADS` sets its size.
+    let threads: usize = env("RAYON_NUM_THREADS").and_then(|v| v.parse().ok()).unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| run_profile(&mut sal, &img, iters));
+}
+
+fn run_profile(sal: &mut Saliency, img: &image::GrayImage, iters: usize) {
     let mut n = 0;
     let (mut t_map, mut t_blobs) = (std::time::Duration::ZERO, std::time::Duration::ZERO);
+    let (mut min_map, mut min_all) = (std::time::Duration::MAX, std::time::Duration::MAX);
     for _ in 0..iters {
         let t0 = std::time::Instant::now();
-        sal.compute(&img);
+        sal.compute(img);
         let t1 = std::time::Instant::now();
         n += sal.blobs().len();
+        let t2 = std::time::Instant::now();
         t_map += t1 - t0;
-        t_blobs += t1.elapsed();
+        t_blobs += t2 - t1;
+        min_map = min_map.min(t1 - t0);
+        min_all = min_all.min(t2 - t0);
     }
     let per = |d: std::time::Duration| d.as_secs_f64() * 1e3 / iters.max(1) as f64;
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
     eprintln!(
-        "{n} blobs over {iters} runs; map {:.3} ms, blobs {:.3} ms",
+        "{n} blobs over {iters} runs; mean map {:.3} ms, blobs {:.3} ms; min map {:.3} ms, \
+         map + blobs {:.3} ms",
         per(t_map),
-        per(t_blobs)
+        per(t_blobs),
+        ms(min_map),
+        ms(min_all)
     );
 }

@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use super::mser::{LEVELS, MserParams, MserScratch, stable_regions};
+use super::mser::{LEVELS, MserParams, MserScratch, Region, stable_regions};
 use super::plane::Plane;
 use crate::FeatureError;
 
@@ -282,6 +282,15 @@ pub(crate) struct BlobScratch {
     stack: Vec<u32>,
     pixels: Vec<u32>,
     mser: MserScratch,
+    fill: Fill,
+}
+
+/// Scratch of one stable region's flood fill.
+#[derive(Debug, Clone, Default)]
+struct Fill {
+    labels: Vec<u32>,
+    stack: Vec<u32>,
+    pixels: Vec<u32>,
 }
 
 /// Blobs of `map` (pyramid level `level`, so a map pixel is `2^level` full-resolution pixels
@@ -419,38 +428,40 @@ fn extract_stable(
     };
     let regions = stable_regions(map, max, &mp, &mut s.mser, parallel);
     let q = &s.mser.q;
-    s.labels.clear();
-    s.labels.resize(w * h, 0);
-    let mut blobs = Vec::new();
-    for (k, r) in regions.iter().enumerate() {
-        // Flood fill of {q >= level} from the seed; labels hold the region's number.
+    // One region's blob: flood fill of {q >= level} from its seed (labels hold the region's
+    // number, unique in this call), then its statistics.
+    let blob_of = |f: &mut Fill, k: usize, r: &Region| -> Option<Blob> {
         let stamp = k as u32 + 1;
-        s.stack.clear();
-        s.pixels.clear();
-        s.labels[r.seed as usize] = stamp;
-        s.stack.push(r.seed);
-        while let Some(p) = s.stack.pop() {
-            s.pixels.push(p);
+        f.stack.clear();
+        f.pixels.clear();
+        f.labels[r.seed as usize] = stamp;
+        f.stack.push(r.seed);
+        while let Some(p) = f.stack.pop() {
+            f.pixels.push(p);
             let (x, y) = ((p as usize) % w, (p as usize) / w);
             for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
                 for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
                     let qq = yy * w + xx;
-                    if s.labels[qq] != stamp && q[qq] >= r.level {
-                        s.labels[qq] = stamp;
-                        s.stack.push(qq as u32);
+                    if f.labels[qq] != stamp && q[qq] >= r.level {
+                        f.labels[qq] = stamp;
+                        f.stack.push(qq as u32);
                     }
                 }
             }
         }
-        let area = s.pixels.len() as f64 * pixel_area;
+        let area = f.pixels.len() as f64 * pixel_area;
         // The cut in map units: level l holds values in [l, l + 1) * max / LEVELS.
         let t = f32::from(r.level) * max / LEVELS as f32;
         let blob =
-            statistics(map, intensity, &mut s.pixels, t, params.centroid, step, half, area, full);
-        if blob.descriptor.intensity_std >= params.min_intensity_std {
-            blobs.push(blob);
-        }
-    }
+            statistics(map, intensity, &mut f.pixels, t, params.centroid, step, half, area, full);
+        (blob.descriptor.intensity_std >= params.min_intensity_std).then_some(blob)
+    };
+    // Sequential: per-task label planes cost as much as the statistics save (measured).
+    let f = &mut s.fill;
+    f.labels.clear();
+    f.labels.resize(w * h, 0);
+    let mut blobs: Vec<Blob> =
+        regions.iter().enumerate().filter_map(|(k, r)| blob_of(f, k, r)).collect();
     sort_blobs(&mut blobs, params);
     blobs
 }

@@ -7,6 +7,8 @@
 //! `(|R(l - Δ)| - |R(l)|) / |R(l)|` and a region is maximally stable when its variation is
 //! below its parent's and not above any child's (VLFeat's definition).
 
+use rayon::prelude::*;
+
 use super::plane::Plane;
 
 /// Quantisation levels of the map (level 0, below `max / LEVELS`, is background).
@@ -143,7 +145,7 @@ fn regions_split_at(
     }
     join_bands(s, w, mid, h);
     canonical(s, p.min_diversity > 0.0);
-    select(p, s)
+    select(p, s, parallel)
 }
 
 /// The component tree of rows `y0..y1` alone (pixel indices of the whole map).
@@ -453,14 +455,15 @@ fn real_parent(nodes: &[Node], i: usize) -> u32 {
     nodes[i].parent
 }
 
-fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
+/// Nodes per task below which the variations are computed on the calling thread.
+const PAR_MIN_NODES: usize = 4096;
+
+fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     let nodes = &s.nodes;
     let m = nodes.len();
     // Variation: R(l - delta) is the highest ancestor whose level is >= l - delta (or the
     // root of the tree when no ancestor reaches that low).
-    s.var.clear();
-    s.var.resize(m, f32::INFINITY);
-    for i in 0..m {
+    let var_of = |i: usize| -> f32 {
         let target = i32::from(nodes[i].level) - i32::from(p.delta);
         let mut a = i as u32;
         loop {
@@ -471,7 +474,16 @@ fn select(p: &MserParams, s: &mut MserScratch) -> Vec<Region> {
             a = up;
         }
         let (area, big) = (nodes[i].area as f32, nodes[a as usize].area as f32);
-        s.var[i] = (big - area) / area;
+        (big - area) / area
+    };
+    s.var.clear();
+    s.var.resize(m, f32::INFINITY);
+    if parallel && m >= PAR_MIN_NODES {
+        s.var.par_iter_mut().enumerate().for_each(|(i, v)| *v = var_of(i));
+    } else {
+        for (i, v) in s.var.iter_mut().enumerate() {
+            *v = var_of(i);
+        }
     }
     s.child_min.clear();
     s.child_min.resize(m, f32::INFINITY);
