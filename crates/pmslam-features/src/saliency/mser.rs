@@ -208,7 +208,10 @@ fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
             let mut rp = px;
             for d in offsets {
                 let qi = (pxu as isize + d) as usize;
-                if b.parent[qi] == NONE {
+                let pq = b.parent[qi];
+                // Not added yet, or a child of this pixel's root (the usual case once paths
+                // are compressed).
+                if pq == NONE || pq == rp {
                     continue;
                 }
                 let rq = find(&mut b.parent, qi as u32);
