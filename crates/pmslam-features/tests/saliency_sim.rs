@@ -7,40 +7,20 @@
 //! tables.
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "tests")]
 
+mod saliency_common;
+
 use std::path::PathBuf;
 
 use pmslam_features::knn::{KnnParams, KnnTracker, Prediction};
-use pmslam_features::saliency::{Blob, ContrastEqualisation, Saliency, SaliencyParams, Threshold};
+use pmslam_features::saliency::{Blob, Saliency, SaliencyParams};
 use pmslam_features::{Detection, TrackId};
 use pmslam_sim::{Boulder, Pose2, Recipe, RoverPose, Scene};
 
-/// The parameters under test: [`SaliencyParams::planetary`], or a few overrides from the
-/// environment for exploration (`SAL_THRESH=0.5|otsu`, `SAL_MIN_AREA`, `SAL_EQ=off|stretch`, `SAL_WO`).
+/// The parameters under test: [`SaliencyParams::planetary`], or overrides from the
+/// environment for exploration (`saliency_common::params_from_env`: `SAL_THRESH=0.5|otsu|
+/// stable:D:V:M:1`, `SAL_MIN_AREA`, `SAL_EQ=off|hist|stretch`, `SAL_WO`, `SAL_BLOB_LEVEL`, ...).
 fn params() -> SaliencyParams {
-    let mut p = SaliencyParams::planetary();
-    let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
-    if let Some(t) = env("SAL_THRESH") {
-        p.blobs.threshold =
-            if t == "otsu" { Threshold::Otsu } else { Threshold::Relative(t.parse().unwrap()) };
-    }
-    if let Some(v) = env("SAL_MIN_AREA") {
-        p.blobs.min_area_px = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_STD") {
-        p.blobs.min_intensity_std = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_WO") {
-        p.weights.orientation = v.parse().unwrap();
-    }
-    match env("SAL_EQ").as_deref() {
-        Some("off") => p.equalisation = ContrastEqualisation::Off,
-        Some("hist") => p.equalisation = ContrastEqualisation::Histogram,
-        Some("stretch") => {
-            p.equalisation = ContrastEqualisation::Stretch { low_percent: 1.0, high_percent: 99.0 }
-        }
-        _ => {}
-    }
-    p
+    saliency_common::params_from_env(SaliencyParams::planetary())
 }
 
 fn circle() -> Scene {
