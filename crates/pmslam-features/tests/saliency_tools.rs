@@ -1,75 +1,20 @@
 //! Command-line stand-ins (ignored tests) for exploring the saliency parameters: write the
 //! peers' `<stem>.kp.csv` for every image of a folder, and the saliency map as a PNG.
 //!
-//! `SAL_IN=DIR SAL_OUT=DIR [SAL_THRESH=0.5|otsu] [SAL_MAP_LEVEL=2] [SAL_BLOB_LEVEL=1]
-//! [SAL_EQ=hist|off|stretch] [SAL_MIN_AREA=16] cargo test -p pmslam-features --release
+//! `SAL_IN=DIR SAL_OUT=DIR [SAL_PNG=1] [overrides of saliency_common::params_from_env]
+//! cargo test -p pmslam-features --release
 //! --test saliency_tools -- --ignored`
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "a developer tool, not library code")]
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use pmslam_features::saliency::{ContrastEqualisation, Saliency, SaliencyParams, Threshold};
+mod saliency_common;
+
+use pmslam_features::saliency::{Saliency, SaliencyParams};
 
 fn env(name: &str) -> Option<String> {
     std::env::var(name).ok().filter(|s| !s.is_empty())
-}
-
-/// Parameters from the environment (defaults otherwise).
-pub fn params_from_env() -> SaliencyParams {
-    let mut p = SaliencyParams::default();
-    if let Some(t) = env("SAL_THRESH") {
-        p.blobs.threshold = if t == "otsu" {
-            Threshold::Otsu
-        } else if let Some(rest) = t.strip_prefix("peak:") {
-            let (f, m) = rest.split_once(':').unwrap();
-            Threshold::Peak { fraction: f.parse().unwrap(), min_peak: m.parse().unwrap() }
-        } else {
-            Threshold::Relative(t.parse().unwrap())
-        };
-    }
-    if let Some(v) = env("SAL_MAP_LEVEL") {
-        p.map_level = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_BLOB_LEVEL") {
-        p.blob_level = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_MIN_AREA") {
-        p.blobs.min_area_px = v.parse().unwrap();
-    }
-    if env("SAL_NORM").is_some_and(|v| v == "range") {
-        p.normalisation = pmslam_features::saliency::MapNormalisation::Range;
-    }
-    if let Some(v) = env("SAL_CW") {
-        p.blobs.centroid = match v.as_str() {
-            "sal" => pmslam_features::saliency::CentroidWeight::Saliency,
-            "uni" => pmslam_features::saliency::CentroidWeight::Uniform,
-            _ => pmslam_features::saliency::CentroidWeight::AboveThreshold,
-        };
-    }
-    if let Some(v) = env("SAL_MAX") {
-        p.blobs.max_blobs = Some(v.parse().unwrap());
-    }
-    if let Some(v) = env("SAL_STD") {
-        p.blobs.min_intensity_std = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_GRID") {
-        p.grid_level = v.parse().unwrap();
-    }
-    if env("SAL_DEC").is_some() {
-        p.undecimated = false;
-    }
-    if let Some(v) = env("SAL_WO") {
-        p.weights.orientation = v.parse().unwrap();
-    }
-    if let Some(v) = env("SAL_EQ") {
-        p.equalisation = match v.as_str() {
-            "off" => ContrastEqualisation::Off,
-            "stretch" => ContrastEqualisation::Stretch { low_percent: 1.0, high_percent: 99.0 },
-            _ => ContrastEqualisation::Histogram,
-        };
-    }
-    p
 }
 
 #[test]
@@ -78,7 +23,7 @@ fn write_keypoints_and_maps() {
     let (Some(input), Some(out)) = (env("SAL_IN"), env("SAL_OUT")) else { return };
     let out = PathBuf::from(out);
     std::fs::create_dir_all(&out).unwrap();
-    let params = params_from_env();
+    let params = saliency_common::params_from_env(SaliencyParams::default());
     eprintln!("{params:?}");
     let mut sal = Saliency::new(params).unwrap();
     let mut total = 0;
@@ -113,4 +58,57 @@ fn write_keypoints_and_maps() {
         eprintln!("{stem}: {} blobs", blobs.len());
     }
     eprintln!("total {total}");
+}
+
+/// A profiling target (a developer tool): `SAL_ITERS` (default 10) maps and blob extractions
+/// of the peers' `gravel.png` with the parameters of the environment (`SAL_BASE=planetary`
+/// starts from [`SaliencyParams::planetary`]), sequential
+/// (`parallel: false`) unless `SAL_PAR` is set, e.g. under
+/// `valgrind --tool=callgrind TEST_BINARY profile_gravel --ignored`.
+#[test]
+#[ignore = "a developer tool"]
+fn profile_gravel() {
+    let path = saliency_common::images_dir().join("gravel.png");
+    let Ok(img) = pmslam_features::gray::load_gray(&path) else { return };
+    let base = if env("SAL_BASE").is_some_and(|b| b == "planetary") {
+        SaliencyParams::planetary()
+    } else {
+        SaliencyParams::default()
+    };
+    let mut p = saliency_common::params_from_env(base);
+    p.parallel = env("SAL_PAR").is_some();
+    let iters: usize = env("SAL_ITERS").and_then(|v| v.parse().ok()).unwrap_or(10);
+    let mut sal = Saliency::new(p).unwrap();
+    // Inside a pool (as the criterion bench), so parallel passes do not inject work from
+    // outside it; `RAYON_NUM_THREADS` sets its size.
+    let threads: usize = env("RAYON_NUM_THREADS").and_then(|v| v.parse().ok()).unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| run_profile(&mut sal, &img, iters));
+}
+
+fn run_profile(sal: &mut Saliency, img: &image::GrayImage, iters: usize) {
+    let mut n = 0;
+    let (mut t_map, mut t_blobs) = (std::time::Duration::ZERO, std::time::Duration::ZERO);
+    let (mut min_map, mut min_all) = (std::time::Duration::MAX, std::time::Duration::MAX);
+    for _ in 0..iters {
+        let t0 = std::time::Instant::now();
+        sal.compute(img);
+        let t1 = std::time::Instant::now();
+        n += sal.blobs().len();
+        let t2 = std::time::Instant::now();
+        t_map += t1 - t0;
+        t_blobs += t2 - t1;
+        min_map = min_map.min(t1 - t0);
+        min_all = min_all.min(t2 - t0);
+    }
+    let per = |d: std::time::Duration| d.as_secs_f64() * 1e3 / iters.max(1) as f64;
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+    eprintln!(
+        "{n} blobs over {iters} runs; mean map {:.3} ms, blobs {:.3} ms; min map {:.3} ms, \
+         map + blobs {:.3} ms",
+        per(t_map),
+        per(t_blobs),
+        ms(min_map),
+        ms(min_all)
+    );
 }

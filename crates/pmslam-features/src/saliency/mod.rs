@@ -20,13 +20,15 @@
 //!    conspicuity maps, normalised again, averaged with [`ChannelWeights`] into the saliency map.
 //!
 //! Blobs ([`Blob`], [`BlobParams`]): the saliency map, resampled to `blob_level`, thresholded
-//! (relative to its maximum, or Otsu), cut into 8-connected components, filtered by area.
+//! (relative to its maximum, Otsu, or per region: maximally stable extremal regions), cut
+//! into 8-connected components, filtered by area.
 //!
 //! [`SaliencyStage`] adds the k-NN tracker ([`KnnTracker`]) and is the
 //! configuration's [`FeatureStage`].
 //!
-//! Two tunings: [`SaliencyParams::default`] (histogram equalisation, blobs above 0.4 of the
-//! maximum: the best repeatability on the peers' photographs) and [`SaliencyParams::planetary`]
+//! Two tunings: [`SaliencyParams::default`] (histogram equalisation, blobs = disjoint maximally
+//! stable regions of the map, [`Threshold::Stable`]: the best repeatability on the peers'
+//! photographs, `tests/saliency_repeatability.rs`) and [`SaliencyParams::planetary`]
 //! (no equalisation, a lower cut and an intensity-variation filter: rocks on rendered
 //! regolith, `tests/saliency_sim.rs`). Both use the intensity channel only by default (see
 //! [`ChannelWeights::orientation`]).
@@ -48,6 +50,7 @@
 //! ```
 
 mod blobs;
+mod mser;
 mod normalise;
 mod plane;
 
@@ -103,7 +106,8 @@ pub struct ChannelWeights {
     pub intensity: f32,
     /// Orientation. Default 0: measured on the peers' 15 warped pairs, the orientation
     /// channel lowers blob repeatability (rep_1to1 0.49 without it, 0.44 at weight 0.3, 0.37
-    /// at 1), and at weight 0 its 28 Gabor maps are not computed. Set it > 0 to use it.
+    /// at 1, with the relative cut 0.4; 0.61 and 0.58 at 0.3 with the stable regions), and at
+    /// weight 0 its 28 Gabor maps are not computed. Set it > 0 to use it.
     pub orientation: f32,
     /// Colour opponency (RGB frames only). Default 1.
     pub colour: f32,
@@ -124,7 +128,8 @@ pub struct SaliencyParams {
     /// side, keeps blobs of rocks a few pixels wide). Default 2.
     pub map_level: usize,
     /// Pyramid level the blobs are cut at, `0..=map_level` (the map is resampled bilinearly).
-    /// Default 1.
+    /// Default 2, the map's own grid (the stable regions repeat as well there as at level 1,
+    /// 0.622 against 0.612 over the peers' 15 pairs, for a quarter of the cost).
     pub blob_level: usize,
     /// The orientation channel's filter.
     pub gabor: GaborParams,
@@ -156,7 +161,7 @@ impl Default for SaliencyParams {
         Self {
             equalisation: ContrastEqualisation::default(),
             map_level: 2,
-            blob_level: 1,
+            blob_level: 2,
             gabor: GaborParams::default(),
             weights: ChannelWeights::default(),
             normalisation: MapNormalisation::default(),
@@ -175,10 +180,12 @@ impl SaliencyParams {
     /// amplifies ground texture into blobs: precision 0.25 with histogram equalisation), a low
     /// relative threshold (0.15 of the maximum, so rocks far from the strongest one are kept)
     /// and blobs whose intensity varies (standard deviation >= 0.05: a rock's sunlit face and
-    /// shadow) to drop smooth ground patches. The defaults are tuned on the peers' photographs.
+    /// shadow) to drop smooth ground patches, cut at level 1 (half the frame's side: rocks of
+    /// 8 px are 4 cells wide). The defaults are tuned on the peers' photographs.
     #[must_use]
     pub fn planetary() -> Self {
-        let mut p = Self { equalisation: ContrastEqualisation::Off, ..Self::default() };
+        let mut p =
+            Self { equalisation: ContrastEqualisation::Off, blob_level: 1, ..Self::default() };
         p.blobs.threshold = Threshold::Relative(0.15);
         p.blobs.min_intensity_std = 0.05;
         p
@@ -407,7 +414,7 @@ impl Saliency {
         }
         let lut = self.lut(frame.as_raw());
         let base = &mut self.intensity[0];
-        base.reset(w as usize, h as usize);
+        base.resize(w as usize, h as usize);
         let raw = frame.as_raw();
         plane::for_rows(self.params.parallel, &mut base.data, w as usize, |y, row| {
             let src = &raw[y * row.len()..(y + 1) * row.len()];
@@ -470,7 +477,7 @@ impl Saliency {
         let (bl, ml) = (self.params.blob_level, self.params.map_level);
         let map = if bl < ml {
             let (w, h) = (self.intensity[bl].w, self.intensity[bl].h);
-            self.blob_map.reset(w, h);
+            self.blob_map.resize(w, h);
             upsample(
                 self.params.parallel,
                 &self.map,
@@ -596,7 +603,7 @@ impl Saliency {
                     &mut job.ay,
                 );
                 normalise(&mut job.at_centre, floor, how);
-                job.out.reset(map_w, map_h);
+                job.out.resize(map_w, map_h);
                 if gc == ml {
                     job.out.data.copy_from_slice(&job.at_centre.data);
                 } else {
@@ -620,7 +627,7 @@ impl Saliency {
         for c in &mut self.conspicuity {
             c.reset(map_w, map_h);
         }
-        for angle in 0..ORIENTATIONS_DEG.len() {
+        for angle in 0..if orientation { ORIENTATIONS_DEG.len() } else { 0 } {
             self.angle_sum.reset(map_w, map_h);
             for job in self.jobs.iter().filter(|j| j.source == Source::Orientation(angle)) {
                 add(&mut self.angle_sum, &job.out);
@@ -854,11 +861,18 @@ mod tests {
 
     #[test]
     fn the_rock_is_the_most_salient_blob() {
-        let blobs = Saliency::new(SaliencyParams::default()).unwrap().detect(&textured(200, 150));
-        let b = &blobs[0];
-        // Disc of radius 12 at (90, 70); the centroid is weighted by saliency at level 1
-        // (2 px cells), so allow 3 px.
-        assert!((b.centroid[0] - 90.0).abs() < 3.0 && (b.centroid[1] - 70.0).abs() < 3.0, "{b:?}");
+        // Disc of radius 12 at (90, 70); the centroid is weighted by saliency at level 1 or 2
+        // (2 or 4 px cells), so allow 3 px.
+        for params in [SaliencyParams::default(), SaliencyParams::planetary()] {
+            let blobs = Saliency::new(params.clone()).unwrap().detect(&textured(200, 150));
+            let b = &blobs[0];
+            let near = (b.centroid[0] - 90.0).abs() < 3.0 && (b.centroid[1] - 70.0).abs() < 3.0;
+            assert!(near, "{b:?}");
+            assert!(b.ground_contact[1] > b.centroid[1], "{b:?}");
+        }
+        // The one cut of `planetary()` takes the whole disc: its lowest row is near the rim
+        // (y = 82). The default's most stable region of this smooth bump is its core.
+        let b = Saliency::new(SaliencyParams::planetary()).unwrap().detect(&textured(200, 150))[0];
         assert!(b.ground_contact[1] > 75.0, "{b:?}");
     }
 
@@ -886,7 +900,10 @@ mod tests {
 
     #[test]
     fn the_stage_keeps_ids_through_the_feature_stage_trait() {
-        // Two rocks; the second frame is shifted 6 px right, which the prediction knows.
+        // Two rocks; the second frame is shifted 6 px right, which the prediction knows. The
+        // stage as the pipeline configures it (`planetary()`: one cut for the frame, so the
+        // two identical discs give blobs of one area; the default's stable regions of these
+        // smooth bumps are cut at levels that differ with the sub-pixel position).
         let frame = |dx: f32| {
             GrayImage::from_fn(160, 120, |x, y| {
                 let (xf, yf) = (x as f32 - dx, y as f32);
@@ -895,7 +912,7 @@ mod tests {
             })
         };
         let knn = KnnParams { confirm_after: 1, ..KnnParams::default() };
-        let mut stage = SaliencyStage::new(SaliencyParams::default(), knn).unwrap();
+        let mut stage = SaliencyStage::new(SaliencyParams::planetary(), knn).unwrap();
         let first = stage.step(&frame(0.0));
         assert_eq!(first.len(), 2, "{:?}", stage.last_detections());
         let second = stage.step_with(&frame(6.0), &Prediction::Offset([6.0, 0.0]));

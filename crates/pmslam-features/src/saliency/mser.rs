@@ -1,0 +1,875 @@
+//! Maximally stable extremal regions (Matas, Chum, Urban and Pajdla, BMVC 2002) of the
+//! saliency map: the bright components of `{q >= l}` (the map quantised to [`LEVELS`] levels
+//! of its maximum) whose area changes least as the cut `l` moves, each cut at its own level.
+//!
+//! The component tree is built by union-find over the pixels in decreasing level order (the
+//! construction of VLFeat's `vl_mser`); the variation of a region `R(l)` is
+//! `(|R(l - Δ)| - |R(l)|) / |R(l)|` and a region is maximally stable when its variation is
+//! below its parent's and not above any child's (VLFeat's definition).
+
+use rayon::prelude::*;
+
+use super::plane::Plane;
+
+/// Quantisation levels of the map (level 0, below `max / LEVELS`, is background).
+pub(crate) const LEVELS: usize = 256;
+
+const NONE: u32 = u32::MAX;
+
+/// A node of the component tree: the component `R(level)` as it is after all pixels of
+/// `level` are added. `alias` nodes are components that merged into another one at the same
+/// level (not regions of their own).
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    level: u16,
+    area: u32,
+    parent: u32,
+    seed: u32,
+    alias: bool,
+}
+
+/// One band of rows: its component tree, built alone.
+#[derive(Debug, Clone, Default)]
+struct Band {
+    order: Vec<u32>,
+    start: Vec<u32>,
+    parent: Vec<u32>,
+    size: Vec<u32>,
+    node_of_root: Vec<u32>,
+    nodes: Vec<Node>,
+    /// Pixels whose own level's component is the node (not counting descendants).
+    own: Vec<u32>,
+    /// The smallest (whole-map) pixel index among them.
+    min_px: Vec<u32>,
+    /// Per band pixel: its node (NONE at level 0).
+    pixel_node: Vec<u32>,
+}
+
+/// Scratch of [`stable_regions`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct MserScratch {
+    pub q: Vec<u16>,
+    bands: [Band; 2],
+    /// The joined tree before it is put in canonical order.
+    joined: Vec<Node>,
+    own: Vec<u32>,
+    min_px: Vec<u32>,
+    link: Vec<u32>,
+    rank: Vec<u32>,
+    nodes: Vec<Node>,
+    var: Vec<f32>,
+    child_min: Vec<f32>,
+    keep: Vec<bool>,
+    blocked: Vec<bool>,
+    inside: Vec<bool>,
+    jump: Vec<u32>,
+}
+
+/// A selected region: a pixel of it and its level; the region is the 8-connected component
+/// of `{q >= level}` through `seed`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Region {
+    pub seed: u32,
+    pub level: u16,
+    pub area: u32,
+}
+
+/// The tuning of [`stable_regions`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct MserParams {
+    /// Δ in levels (>= 1).
+    pub delta: u16,
+    pub max_variation: f32,
+    pub min_diversity: f32,
+    /// Keep no region that contains or is contained in a kept one: the most stable first.
+    pub disjoint: bool,
+    /// Area limits in map pixels.
+    pub min_area: u32,
+    pub max_area: u32,
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let g = parent[parent[i as usize] as usize];
+        parent[i as usize] = g;
+        i = g;
+    }
+    i
+}
+
+/// The map's level of each pixel (`floor(v / max * LEVELS)`, clamped); `q` has the map's size.
+pub(crate) fn quantise(map: &Plane, max: f32, q: &mut Vec<u16>) {
+    let k = LEVELS as f32 / max;
+    q.clear();
+    q.extend(map.data.iter().map(|&v| ((v * k) as usize).min(LEVELS - 1) as u16));
+}
+
+/// Rows per band below which the map is not split.
+const MIN_BAND_ROWS: usize = 16;
+
+/// The maximally stable bright regions of `map` (`max` its maximum, > 0). `s.q` holds the
+/// quantised map afterwards. Maps of 32 rows or more are cut into two bands of rows whose
+/// trees are built apart (on two rayon tasks when `parallel`) and joined along the seam
+/// (Wilkinson et al., "Concurrent computation of attribute filters on shared memory parallel
+/// machines", PAMI 2008); the joined tree is put in a canonical order, so the regions do not
+/// depend on the split or the threads.
+pub(crate) fn stable_regions(
+    map: &Plane,
+    max: f32,
+    p: &MserParams,
+    s: &mut MserScratch,
+    parallel: bool,
+) -> Vec<Region> {
+    let mid = if map.h >= 2 * MIN_BAND_ROWS { map.h / 2 } else { map.h };
+    regions_split_at(map, max, p, s, parallel, mid)
+}
+
+/// [`stable_regions`] with the bands split at row `mid` (`1..=h`; `h`: one band).
+fn regions_split_at(
+    map: &Plane,
+    max: f32,
+    p: &MserParams,
+    s: &mut MserScratch,
+    parallel: bool,
+    mid: usize,
+) -> Vec<Region> {
+    let (w, h) = (map.w, map.h);
+    quantise(map, max, &mut s.q);
+    let q = &s.q;
+    let [top, bottom] = &mut s.bands;
+    if parallel && mid < h {
+        rayon::join(|| build_band(q, w, 0, mid, top), || build_band(q, w, mid, h, bottom));
+    } else {
+        build_band(q, w, 0, mid, top);
+        build_band(q, w, mid, h, bottom);
+    }
+    join_bands(s, w, mid, h);
+    canonical(s, p.min_diversity > 0.0);
+    select(p, s, parallel)
+}
+
+/// The component tree of rows `y0..y1` alone (pixel indices of the whole map).
+fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
+    let n = w * (y1 - y0);
+    let off = y0 * w;
+    let q = &q[off..off + n];
+    let h = y1 - y0;
+    // Counting sort by level, high to low; pixel index ascending within a level.
+    b.start.clear();
+    b.start.resize(LEVELS + 1, 0);
+    for &l in q {
+        b.start[LEVELS - 1 - l as usize + 1] += 1;
+    }
+    for i in 0..LEVELS {
+        b.start[i + 1] += b.start[i];
+    }
+    b.order.clear();
+    b.order.resize(n, 0);
+    {
+        let mut next = b.start.clone();
+        for (i, &l) in q.iter().enumerate() {
+            let k = LEVELS - 1 - l as usize;
+            b.order[next[k] as usize] = i as u32;
+            next[k] += 1;
+        }
+    }
+    // Union-find over a grid with a one-pixel border that is never added, so every pixel
+    // has the same eight neighbour offsets.
+    let pw = w + 2;
+    let np = pw * (h + 2);
+    b.parent.clear();
+    b.parent.resize(np, NONE);
+    b.size.clear();
+    b.size.resize(np, 0);
+    b.node_of_root.clear();
+    b.node_of_root.resize(np, NONE);
+    b.pixel_node.clear();
+    b.pixel_node.resize(n, NONE);
+    b.nodes.clear();
+    b.own.clear();
+    b.min_px.clear();
+    let pwi = pw as isize;
+    let offsets = [-pwi - 1, -pwi, -pwi + 1, -1, 1, pwi - 1, pwi, pwi + 1];
+    let padded = |local: u32| -> u32 {
+        let l = local as usize;
+        (l + 2 * (l / w) + pw + 1) as u32
+    };
+    // Levels LEVELS - 1 down to 1 (level 0 is the background).
+    for k in 0..LEVELS - 1 {
+        let level = (LEVELS - 1 - k) as u16;
+        let (lo, hi) = (b.start[k] as usize, b.start[k + 1] as usize);
+        for &local in &b.order[lo..hi] {
+            let px = padded(local);
+            let pxu = px as usize;
+            b.parent[pxu] = px;
+            b.size[pxu] = 1;
+            // A component first seen at this level gets its node at the end of the level.
+            b.node_of_root[pxu] = NONE;
+            let mut rp = px;
+            for d in offsets {
+                let qi = (pxu as isize + d) as usize;
+                let pq = b.parent[qi];
+                // Not added yet, or a child of this pixel's root (the usual case once paths
+                // are compressed).
+                if pq == NONE || pq == rp {
+                    continue;
+                }
+                let rq = find(&mut b.parent, qi as u32);
+                if rq == rp {
+                    continue;
+                }
+                let na = lift(&mut b.nodes, b.node_of_root[rp as usize], level, rp);
+                let nb = lift(&mut b.nodes, b.node_of_root[rq as usize], level, rq);
+                // Union by size, ties to the smaller index: deterministic.
+                let (sa, sb) = (b.size[rp as usize], b.size[rq as usize]);
+                let (root, other, n_root, n_other) = if sa > sb || (sa == sb && rp < rq) {
+                    (rp, rq, na, nb)
+                } else {
+                    (rq, rp, nb, na)
+                };
+                b.parent[other as usize] = root;
+                b.size[root as usize] = sa + sb;
+                let merged = match (n_root, n_other) {
+                    (NONE, n) | (n, NONE) => n,
+                    (n, o) => {
+                        b.nodes[o as usize].parent = n;
+                        b.nodes[o as usize].alias = true;
+                        n
+                    }
+                };
+                b.node_of_root[root as usize] = merged;
+                rp = root;
+            }
+        }
+        for &local in &b.order[lo..hi] {
+            let r = find(&mut b.parent, padded(local)) as usize;
+            let mut node = b.node_of_root[r];
+            if node == NONE {
+                node = touch(&mut b.nodes, NONE, level, r as u32);
+                b.node_of_root[r] = node;
+            }
+            b.nodes[node as usize].area = b.size[r];
+            b.pixel_node[local as usize] = node;
+        }
+    }
+    // Own pixels and their smallest index, per node.
+    b.own.resize(b.nodes.len(), 0);
+    b.min_px.resize(b.nodes.len(), NONE);
+    for (i, &node) in b.pixel_node.iter().enumerate() {
+        if node != NONE {
+            b.own[node as usize] += 1;
+            b.min_px[node as usize] = b.min_px[node as usize].min((off + i) as u32);
+        }
+    }
+}
+
+/// The representative of node `i` (itself unless it was merged into a node of its level).
+fn canon(link: &mut [u32], mut i: u32) -> u32 {
+    while link[i as usize] != i {
+        let g = link[link[i as usize] as usize];
+        link[i as usize] = g;
+        i = g;
+    }
+    i
+}
+
+/// The bands' trees as one (`s.joined`, `s.own`, `s.min_px`, `s.link`): the bottom band's
+/// nodes follow the top's, and the two are joined at every 8-connected pair across the seam
+/// between rows `mid - 1` and `mid`.
+fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
+    let [top, bottom] = &s.bands;
+    let nt = top.nodes.len() as u32;
+    s.joined.clear();
+    s.joined.extend(top.nodes.iter().copied());
+    s.joined.extend(bottom.nodes.iter().map(|n| Node {
+        parent: if n.parent == NONE { NONE } else { n.parent + nt },
+        seed: n.seed + (mid * w) as u32,
+        ..*n
+    }));
+    s.own.clear();
+    s.own.extend(top.own.iter().chain(&bottom.own).copied());
+    s.min_px.clear();
+    s.min_px.extend(top.min_px.iter().chain(&bottom.min_px).copied());
+    // Same-level merges inside a band are links; a node's parent is read through them.
+    s.link.clear();
+    s.link.extend(
+        s.joined.iter().enumerate().map(|(i, n)| if n.alias { n.parent } else { i as u32 }),
+    );
+    if mid == 0 || mid >= h {
+        return;
+    }
+    let (nodes, link) = (&mut s.joined, &mut s.link);
+    let up_row = &top.pixel_node[(mid - 1) * w..mid * w];
+    let down_row = &bottom.pixel_node[..w];
+    for (x, &a) in up_row.iter().enumerate() {
+        if a == NONE {
+            continue;
+        }
+        for &b in &down_row[x.saturating_sub(1)..=(x + 1).min(w - 1)] {
+            if b == NONE {
+                continue;
+            }
+            // Wilkinson's merge: walk the two ancestor chains up, threading each node of
+            // one chain in below the first node of the other that is not above its level.
+            let (mut x0, mut y0) = (canon(link, a), canon(link, b + nt));
+            if nodes[x0 as usize].level < nodes[y0 as usize].level {
+                std::mem::swap(&mut x0, &mut y0);
+            }
+            let (mut xn, mut yn) = (x0, y0);
+            while yn != NONE {
+                xn = canon(link, xn);
+                yn = canon(link, yn);
+                if xn == yn {
+                    break;
+                }
+                let pz = nodes[xn as usize].parent;
+                let z = if pz == NONE { NONE } else { canon(link, pz) };
+                if z != NONE && nodes[z as usize].level >= nodes[yn as usize].level {
+                    xn = z;
+                    continue;
+                }
+                if nodes[xn as usize].level == nodes[yn as usize].level {
+                    // One component at this level: xn becomes part of yn.
+                    link[xn as usize] = yn;
+                    nodes[xn as usize].alias = true;
+                } else {
+                    nodes[xn as usize].parent = yn;
+                }
+                xn = yn;
+                yn = z;
+            }
+        }
+    }
+}
+
+/// `s.nodes`: the joined tree's real nodes sorted by level (high first), with areas
+/// recomputed and each node's smallest pixel as its seed; with `ordered`, the nodes of one
+/// level are also sorted by that pixel: the same tree, in the same order, however it was
+/// built. (Only the duplicate removal visits the nodes in an order that can change the
+/// result; the variation, the stability and the disjoint selection do not depend on it.)
+fn canonical(s: &mut MserScratch, ordered: bool) {
+    let m = s.joined.len();
+    for i in 0..m {
+        if s.joined[i].alias {
+            let c = canon(&mut s.link, i as u32) as usize;
+            s.own[c] += s.own[i];
+            s.min_px[c] = s.min_px[c].min(s.min_px[i]);
+        }
+    }
+    // Real parents; the real nodes by level (counting sort, index order within a level).
+    let mut count = [0u32; LEVELS + 1];
+    for i in 0..m {
+        if !s.joined[i].alias {
+            let pz = s.joined[i].parent;
+            s.joined[i].parent = if pz == NONE { NONE } else { canon(&mut s.link, pz) };
+            count[LEVELS - s.joined[i].level as usize] += 1;
+        }
+    }
+    for l in 0..LEVELS {
+        count[l + 1] += count[l];
+    }
+    let real = count[LEVELS] as usize;
+    let mut by_level = vec![0u32; real];
+    {
+        let mut next = count;
+        for i in 0..m {
+            if !s.joined[i].alias {
+                let k = LEVELS - 1 - s.joined[i].level as usize;
+                by_level[next[k] as usize] = i as u32;
+                next[k] += 1;
+            }
+        }
+    }
+    // Areas and smallest pixels up the tree (children are above their parents' level).
+    for &i in &by_level {
+        s.joined[i as usize].area = s.own[i as usize];
+    }
+    for &i in &by_level {
+        let i = i as usize;
+        let pz = s.joined[i].parent;
+        if pz != NONE {
+            let (a, mp) = (s.joined[i].area, s.min_px[i]);
+            s.joined[pz as usize].area += a;
+            s.min_px[pz as usize] = s.min_px[pz as usize].min(mp);
+        }
+    }
+    // Within a level, by smallest pixel (distinct: regions of one level are disjoint).
+    if ordered {
+        canonical_order(s, &mut by_level);
+    }
+    s.rank.clear();
+    s.rank.resize(m, NONE);
+    for (r, &i) in by_level.iter().enumerate() {
+        s.rank[i as usize] = r as u32;
+    }
+    s.nodes.clear();
+    s.nodes.extend(by_level.iter().map(|&i| {
+        let n = s.joined[i as usize];
+        Node {
+            level: n.level,
+            area: n.area,
+            parent: if n.parent == NONE { NONE } else { s.rank[n.parent as usize] },
+            seed: s.min_px[i as usize],
+            alias: false,
+        }
+    }));
+}
+
+/// Sorts `by_level` (real nodes by level, high first) by level, then smallest pixel.
+fn canonical_order(s: &MserScratch, by_level: &mut [u32]) {
+    // One sort of packed keys: level (high first), smallest pixel, node.
+    let mut keys: Vec<u128> = by_level
+        .iter()
+        .map(|&i| {
+            let n = &s.joined[i as usize];
+            (u128::from(LEVELS as u16 - 1 - n.level) << 64)
+                | (u128::from(s.min_px[i as usize]) << 32)
+                | u128::from(i)
+        })
+        .collect();
+    keys.sort_unstable();
+    for (b, k) in by_level.iter_mut().zip(&keys) {
+        *b = *k as u32;
+    }
+}
+
+/// [`touch`], except that a component new at this level (`current` NONE) stays without a
+/// node until the level is complete.
+fn lift(nodes: &mut Vec<Node>, current: u32, level: u16, seed: u32) -> u32 {
+    if current == NONE { NONE } else { touch(nodes, current, level, seed) }
+}
+
+/// The node of a component touched at `level`: its current node if that is of this level,
+/// else a new node of this level above it (a new root node when `current` is NONE).
+fn touch(nodes: &mut Vec<Node>, current: u32, level: u16, seed: u32) -> u32 {
+    if current != NONE && nodes[current as usize].level == level {
+        return current;
+    }
+    let m = nodes.len() as u32;
+    nodes.push(Node { level, area: 0, parent: NONE, seed, alias: false });
+    if current != NONE {
+        nodes[current as usize].parent = m;
+    }
+    m
+}
+
+/// The parent of node `i` of the canonical tree (which has no alias nodes).
+fn real_parent(nodes: &[Node], i: usize) -> u32 {
+    nodes[i].parent
+}
+
+/// Nodes per task below which the variations are computed on the calling thread.
+const PAR_MIN_NODES: usize = 4096;
+
+fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
+    let nodes = &s.nodes;
+    let m = nodes.len();
+    // Variation: R(l - delta) is the highest ancestor whose level is >= l - delta (or the
+    // root of the tree when no ancestor reaches that low).
+    let var_of = |i: usize| -> f32 {
+        let target = i32::from(nodes[i].level) - i32::from(p.delta);
+        let mut a = i as u32;
+        loop {
+            let up = real_parent(nodes, a as usize);
+            if up == NONE || i32::from(nodes[up as usize].level) < target {
+                break;
+            }
+            a = up;
+        }
+        let (area, big) = (nodes[i].area as f32, nodes[a as usize].area as f32);
+        (big - area) / area
+    };
+    s.var.clear();
+    s.var.resize(m, f32::INFINITY);
+    if parallel && m >= PAR_MIN_NODES {
+        s.var.par_iter_mut().enumerate().for_each(|(i, v)| *v = var_of(i));
+    } else {
+        for (i, v) in s.var.iter_mut().enumerate() {
+            *v = var_of(i);
+        }
+    }
+    s.child_min.clear();
+    s.child_min.resize(m, f32::INFINITY);
+    for i in 0..m {
+        let up = real_parent(nodes, i);
+        if up != NONE {
+            s.child_min[up as usize] = s.child_min[up as usize].min(s.var[i]);
+        }
+    }
+    s.keep.clear();
+    s.keep.resize(m, false);
+    for i in 0..m {
+        let up = real_parent(nodes, i);
+        let v = s.var[i];
+        let stable = v <= s.child_min[i] && (up == NONE || v < s.var[up as usize]);
+        s.keep[i] = stable
+            && v <= p.max_variation
+            && nodes[i].area >= p.min_area
+            && nodes[i].area <= p.max_area;
+    }
+    // Duplicates: a kept region whose nearest kept ancestor is barely larger; the one with
+    // the larger variation goes (children come before parents in `nodes`). None when
+    // min_diversity is 0.
+    // jump[i]: an ancestor of i with no kept node strictly between (nodes only ever leave
+    // the kept set, so the shortcuts stay valid).
+    s.jump.clear();
+    s.jump.extend(nodes.iter().map(|n| n.parent));
+    for i in (0..m).filter(|_| p.min_diversity > 0.0) {
+        while s.keep[i] {
+            let a = nearest_kept(&mut s.jump, &s.keep, i);
+            if a == NONE {
+                break;
+            }
+            let (ai, aa) = (nodes[i].area as f32, nodes[a as usize].area as f32);
+            if (aa - ai) / aa >= p.min_diversity {
+                break;
+            }
+            if s.var[i] <= s.var[a as usize] {
+                s.keep[a as usize] = false;
+            } else {
+                s.keep[i] = false;
+            }
+        }
+    }
+    if p.disjoint {
+        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside);
+    }
+    (0..m)
+        .filter(|&i| s.keep[i])
+        .map(|i| Region { seed: nodes[i].seed, level: nodes[i].level, area: nodes[i].area })
+        .collect()
+}
+
+/// Of nested kept regions, only the most stable (smallest variation; ties: the higher level,
+/// then the earlier node) and the regions disjoint from it stay.
+/// The nearest kept strict ancestor of `i` (NONE if none), following and shortening `jump`.
+fn nearest_kept(jump: &mut [u32], keep: &[bool], i: usize) -> u32 {
+    let mut a = jump[i];
+    while a != NONE && !keep[a as usize] {
+        let next = jump[a as usize];
+        jump[i] = next;
+        a = next;
+    }
+    a
+}
+
+fn disjoint(
+    nodes: &[Node],
+    var: &[f32],
+    keep: &mut [bool],
+    blocked: &mut Vec<bool>,
+    inside: &mut Vec<bool>,
+) {
+    // Variation (non-negative: its bits order like the values), then level (high first),
+    // then node, packed in one key.
+    let mut cand: Vec<u128> = (0..nodes.len())
+        .filter(|&i| keep[i])
+        .map(|i| {
+            (u128::from(var[i].to_bits()) << 64)
+                | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
+                | i as u128
+        })
+        .collect();
+    cand.sort_unstable();
+    keep.fill(false);
+    // blocked[i]: i is an accepted region or one of its ancestors (an upward-closed set);
+    // inside[i]: i is known to lie inside an accepted region.
+    blocked.clear();
+    blocked.resize(nodes.len(), false);
+    inside.clear();
+    inside.resize(nodes.len(), false);
+    for key in cand {
+        let i = key as u32 as usize;
+        if blocked[i] {
+            continue;
+        }
+        // The first blocked ancestor: if it is not accepted itself, it holds an accepted
+        // region in another branch, so none of its ancestors is accepted (they are disjoint).
+        let mut a = real_parent(nodes, i);
+        while a != NONE && !blocked[a as usize] && !inside[a as usize] {
+            a = real_parent(nodes, a as usize);
+        }
+        if a != NONE && (keep[a as usize] || inside[a as usize]) {
+            // Inside an accepted region: so is the path up to it.
+            let mut b = i as u32;
+            while b != a && !inside[b as usize] {
+                inside[b as usize] = true;
+                b = real_parent(nodes, b as usize);
+            }
+            continue;
+        }
+        keep[i] = true;
+        let mut a = i as u32;
+        while a != NONE && !blocked[a as usize] {
+            blocked[a as usize] = true;
+            a = real_parent(nodes, a as usize);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force: for every level, the components of `{q >= l}` by flood fill; a region is
+    /// identified by its pixel set; parents are the components one level down.
+    fn brute(q: &[u16], w: usize, h: usize, p: &MserParams) -> Vec<(u16, Vec<usize>, f32)> {
+        // Components at each level: (level, sorted pixels).
+        let comps = |l: u16| -> Vec<Vec<usize>> {
+            let mut seen = vec![false; w * h];
+            let mut out = Vec::new();
+            for s in 0..w * h {
+                if seen[s] || q[s] < l {
+                    continue;
+                }
+                let (mut stack, mut px) = (vec![s], Vec::new());
+                seen[s] = true;
+                while let Some(c) = stack.pop() {
+                    px.push(c);
+                    let (x, y) = (c % w, c / w);
+                    for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                        for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                            let d = yy * w + xx;
+                            if !seen[d] && q[d] >= l {
+                                seen[d] = true;
+                                stack.push(d);
+                            }
+                        }
+                    }
+                }
+                px.sort_unstable();
+                out.push(px);
+            }
+            out
+        };
+        // Distinct regions: a component at level l that is not the same set at level l + 1.
+        let mut regions: Vec<(u16, Vec<usize>)> = Vec::new();
+        for l in (1..LEVELS as u16).rev() {
+            let above = if (l as usize) < LEVELS - 1 { comps(l + 1) } else { Vec::new() };
+            for c in comps(l) {
+                if !above.contains(&c) {
+                    regions.push((l, c));
+                }
+            }
+        }
+        let containing = |l: i32, px: usize| -> Vec<usize> {
+            let l = l.max(1) as u16;
+            comps(l).into_iter().find(|c| c.contains(&px)).unwrap_or_default()
+        };
+        let var = |(l, c): &(u16, Vec<usize>)| -> f32 {
+            let big = containing(i32::from(*l) - i32::from(p.delta), c[0]);
+            (big.len() as f32 - c.len() as f32) / c.len() as f32
+        };
+        // Parent of a region: the smallest distinct region strictly containing it.
+        let parent = |r: &(u16, Vec<usize>)| -> Option<&(u16, Vec<usize>)> {
+            regions
+                .iter()
+                .filter(|o| o.0 < r.0 && o.1.len() >= r.1.len() && o.1.contains(&r.1[0]))
+                .max_by_key(|o| o.0)
+        };
+        let mut kept: Vec<&(u16, Vec<usize>)> = regions
+            .iter()
+            .filter(|r| {
+                let v = var(r);
+                let children_ok = regions
+                    .iter()
+                    .filter(|c| parent(c).is_some_and(|pp| pp == *r))
+                    .all(|c| v <= var(c));
+                let parent_ok = parent(r).is_none_or(|pp| v < var(pp));
+                children_ok
+                    && parent_ok
+                    && v <= p.max_variation
+                    && r.1.len() as u32 >= p.min_area
+                    && r.1.len() as u32 <= p.max_area
+            })
+            .collect();
+        kept.sort_by_key(|r| std::cmp::Reverse(r.0));
+        kept.into_iter().map(|r| (r.0, r.1.clone(), var(r))).collect()
+    }
+
+    fn pixels_of(q: &[u16], w: usize, h: usize, r: &Region) -> Vec<usize> {
+        let mut seen = vec![false; w * h];
+        let (mut stack, mut px) = (vec![r.seed as usize], Vec::new());
+        seen[r.seed as usize] = true;
+        while let Some(c) = stack.pop() {
+            px.push(c);
+            let (x, y) = (c % w, c / w);
+            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                    let d = yy * w + xx;
+                    if !seen[d] && q[d] >= r.level {
+                        seen[d] = true;
+                        stack.push(d);
+                    }
+                }
+            }
+        }
+        px.sort_unstable();
+        px
+    }
+
+    #[test]
+    fn the_tree_gives_the_regions_of_a_brute_force_search() {
+        // Smooth bumps plus a pseudo-random ripple on a 24 x 20 map, few levels used.
+        let (w, h) = (24, 20);
+        for seed in 0..4u32 {
+            let map = Plane::from_fn(w, h, |x, y| {
+                let (xf, yf) = (x as f32, y as f32);
+                let bump = |cx: f32, cy: f32, s: f32| {
+                    (-((xf - cx).powi(2) + (yf - cy).powi(2)) / (2.0 * s * s)).exp()
+                };
+                let r = ((x as u32 * 73 + y as u32 * 151 + seed * 37) % 23) as f32 / 23.0;
+                bump(6.0, 6.0, 2.5) + 0.7 * bump(17.0, 12.0, 3.5) + 0.1 * r
+            });
+            let max = map.max();
+            for (delta, div) in [(5u16, 0.0f32), (20, 0.0), (12, 0.3)] {
+                let p = MserParams {
+                    delta,
+                    max_variation: 10.0,
+                    min_diversity: div,
+                    disjoint: false,
+                    min_area: 2,
+                    max_area: 400,
+                };
+                let mut s = MserScratch::default();
+                let fast = stable_regions(&map, max, &p, &mut s, false);
+                let q = s.q.clone();
+                // Two bands joined along any seam, built on one or two threads: the same
+                // regions as one band.
+                let sorted = |mut r: Vec<Region>| {
+                    r.sort_by_key(|r| (r.level, r.seed));
+                    r
+                };
+                for mid in [1, 7, 10, 19] {
+                    for par in [false, true] {
+                        let split = regions_split_at(&map, max, &p, &mut s, par, mid);
+                        assert_eq!(sorted(split), sorted(fast.clone()), "seed {seed}, seam {mid}");
+                    }
+                }
+                let mut got: Vec<(u16, Vec<usize>)> =
+                    fast.iter().map(|r| (r.level, pixels_of(&q, w, h, r))).collect();
+                for (r, g) in fast.iter().zip(&got) {
+                    assert_eq!(r.area as usize, g.1.len());
+                }
+                if div == 0.0 {
+                    let want = brute(&q, w, h, &p);
+                    // Disjoint: greedily the smallest variation (then the higher level) that
+                    // shares no pixel with a region already taken.
+                    let mut order = want.clone();
+                    order.sort_by(|a, b| a.2.total_cmp(&b.2).then(b.0.cmp(&a.0)));
+                    let mut taken: Vec<(u16, Vec<usize>)> = Vec::new();
+                    for (l, px, _) in order {
+                        if taken.iter().all(|t| !t.1.iter().any(|x| px.contains(x))) {
+                            taken.push((l, px));
+                        }
+                    }
+                    let mut want: Vec<(u16, Vec<usize>)> =
+                        want.into_iter().map(|(l, px, _)| (l, px)).collect();
+                    got.sort();
+                    want.sort();
+                    assert!(want.len() > 2, "{}", want.len());
+                    assert_eq!(got, want, "seed {seed}, delta {delta}");
+                    let d = stable_regions(
+                        &map,
+                        max,
+                        &MserParams { disjoint: true, ..p },
+                        &mut s,
+                        true,
+                    );
+                    let mut got_d: Vec<(u16, Vec<usize>)> =
+                        d.iter().map(|r| (r.level, pixels_of(&s.q, w, h, r))).collect();
+                    got_d.sort();
+                    taken.sort();
+                    assert!(taken.len() < want.len(), "nested regions exist");
+                    assert_eq!(got_d, taken, "disjoint: seed {seed}, delta {delta}");
+                } else {
+                    // Diversity only removes regions, and no kept region nests in another
+                    // kept one of almost the same area.
+                    let all = stable_regions(
+                        &map,
+                        max,
+                        &MserParams { min_diversity: 0.0, ..p },
+                        &mut s,
+                        false,
+                    );
+                    assert!(fast.len() <= all.len() && fast.iter().all(|r| all.contains(r)));
+                    for a in &got {
+                        for b in &got {
+                            if a != b && b.1.len() > a.1.len() && b.1.contains(&a.1[0]) {
+                                let d = (b.1.len() - a.1.len()) as f32 / b.1.len() as f32;
+                                assert!(d >= div, "{d}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn joined_bands_give_the_tree_of_one_band_on_textured_maps() {
+        // Many components crossing the seam at many levels: a hashed texture, blurred a
+        // little so that the components are not all single pixels.
+        let (w, h) = (61, 64);
+        for seed in 0..3u32 {
+            let hash = |x: usize, y: usize| {
+                let v = (x as u32).wrapping_mul(2_654_435_761)
+                    ^ (y as u32 + seed * 977).wrapping_mul(40_503);
+                (v.wrapping_mul(2_246_822_519) >> 16) as f32 / 65_536.0
+            };
+            let map = Plane::from_fn(w, h, |x, y| {
+                let mut acc = 0.0;
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    acc += hash(x + dx, y + dy);
+                }
+                acc + 0.5 * ((x as f32 * 0.3).sin() * (y as f32 * 0.2).cos())
+            });
+            let max = map.max();
+            for disjoint in [false, true] {
+                let p = MserParams {
+                    delta: 6,
+                    max_variation: 2.0,
+                    min_diversity: 0.1,
+                    disjoint,
+                    min_area: 1,
+                    max_area: 4000,
+                };
+                let mut s = MserScratch::default();
+                let one = regions_split_at(&map, max, &p, &mut s, false, h);
+                assert!(one.len() > 20, "{}", one.len());
+                // Without the duplicate removal the order of a level's nodes is not fixed:
+                // compare the sets.
+                let p0 = MserParams { min_diversity: 0.0, ..p };
+                let mut one0 = regions_split_at(&map, max, &p0, &mut s, false, h);
+                one0.sort_by_key(|r| (r.level, r.seed));
+                for mid in [1, 2, 31, 32, 63] {
+                    let two = regions_split_at(&map, max, &p, &mut s, true, mid);
+                    assert_eq!(two, one, "seed {seed}, seam {mid}, disjoint {disjoint}");
+                    let mut two0 = regions_split_at(&map, max, &p0, &mut s, true, mid);
+                    two0.sort_by_key(|r| (r.level, r.seed));
+                    assert_eq!(two0, one0, "seed {seed}, seam {mid}, disjoint {disjoint}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_plateau_with_sharp_edges_is_one_stable_region() {
+        // A 6 x 6 block of 1 on a ramp below 0.2: the block is stable for every cut in
+        // (0.2, 1].
+        let map = Plane::from_fn(30, 30, |x, y| {
+            if (10..16).contains(&x) && (8..14).contains(&y) { 1.0 } else { 0.2 * x as f32 / 30.0 }
+        });
+        let p = MserParams {
+            delta: 10,
+            max_variation: 0.25,
+            min_diversity: 0.2,
+            disjoint: false,
+            min_area: 4,
+            max_area: 500,
+        };
+        let r = stable_regions(&map, 1.0, &p, &mut MserScratch::default(), true);
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert_eq!(r[0].area, 36);
+    }
+}
