@@ -11,7 +11,7 @@
 use crate::features::FeatureError;
 use crate::features::knn::{KnnParams, TrackPoint};
 use crate::features::saliency::{
-    CentroidWeight, ContrastEqualisation, MapNormalisation, SaliencyParams, Threshold,
+    BlobParams, CentroidWeight, ContrastEqualisation, MapNormalisation, SaliencyParams, Threshold,
 };
 use crate::features::surf::{ScaleInterpolation, SurfParams};
 use crate::features::track::TrackerParams;
@@ -63,7 +63,7 @@ const SURF_TRACKER_KEYS: [&str; 7] = [
     "max_missed",
     "max_motion_px",
 ];
-const SALIENCY_KEYS: [&str; 22] = [
+const SALIENCY_KEYS: [&str; 26] = [
     "tracker",
     "preset",
     "equalisation",
@@ -80,12 +80,25 @@ const SALIENCY_KEYS: [&str; 22] = [
     "threshold",
     "threshold_fraction",
     "min_peak",
+    "stable_delta",
+    "max_variation",
+    "min_diversity",
+    "disjoint",
     "min_area_px",
     "max_area_px",
     "max_blobs",
     "centroid",
     "min_intensity_std",
     "parallel",
+];
+/// The keys of `[saliency]` that are fields of its `threshold`.
+const THRESHOLD_KEYS: [&str; 6] = [
+    "threshold_fraction",
+    "min_peak",
+    "stable_delta",
+    "max_variation",
+    "min_diversity",
+    "disjoint",
 ];
 const SALIENCY_TRACKER_KEYS: [&str; 8] = [
     "k",
@@ -268,32 +281,7 @@ impl FeaturesConfig {
         w.orientation = f32_or(s, "orientation_weight", w.orientation)?;
         w.colour = f32_or(s, "colour_weight", w.colour)?;
         let b = &mut p.blobs;
-        let (kind, fraction, min_peak) = match b.threshold {
-            Threshold::Relative(f) => ("relative", f, 0.0),
-            Threshold::Otsu => ("otsu", 0.4, 0.0),
-            Threshold::Peak { fraction, min_peak } => ("peak", fraction, min_peak),
-        };
-        let kind = s.choice("threshold", kind, &["relative", "otsu", "peak"])?;
-        let fraction = f32_or(s, "threshold_fraction", fraction)?;
-        let min_peak = f32_or(s, "min_peak", min_peak)?;
-        let has = |k: &str| s.table().is_some_and(|t| t.contains_key(k));
-        if kind != "peak" && has("min_peak") {
-            return Err(KeyError::new(
-                s.key_path("min_peak"),
-                "only used with threshold = \"peak\"",
-            ));
-        }
-        if kind == "otsu" && has("threshold_fraction") {
-            return Err(KeyError::new(
-                s.key_path("threshold_fraction"),
-                "not used with threshold = \"otsu\"",
-            ));
-        }
-        b.threshold = match kind {
-            "otsu" => Threshold::Otsu,
-            "peak" => Threshold::Peak { fraction, min_peak },
-            _ => Threshold::Relative(fraction),
-        };
+        b.threshold = Self::threshold(s, b.threshold)?;
         b.min_area_px = s.f64_or("min_area_px", b.min_area_px)?;
         b.max_area_px = s.f64_or("max_area_px", b.max_area_px)?;
         b.max_blobs = optional_usize(s, "max_blobs", b.max_blobs)?;
@@ -311,15 +299,82 @@ impl FeaturesConfig {
         b.min_intensity_std = s.f64_or("min_intensity_std", b.min_intensity_std)?;
         p.parallel = s.bool_or("parallel", p.parallel)?;
         p.validate().map_err(|e| {
-            // The blob threshold's fields are two keys here.
+            // The blob threshold's fields are separate keys here: name the one the file set
+            // when there is exactly one.
             let e = at_key(s, &SALIENCY_KEYS, e);
-            if e.path == s.key_path("threshold") && has("threshold_fraction") {
-                KeyError::new(s.key_path("threshold_fraction"), e.message)
-            } else {
-                e
+            let set: Vec<&str> = THRESHOLD_KEYS
+                .iter()
+                .copied()
+                .filter(|k| s.table().is_some_and(|t| t.contains_key(*k)))
+                .collect();
+            match set.as_slice() {
+                [one] if e.path == s.key_path("threshold") => {
+                    KeyError::new(s.key_path(one), e.message)
+                }
+                _ => e,
             }
         })?;
         Ok(p)
+    }
+
+    /// `threshold` and the keys of its kind; a key of another kind is refused.
+    fn threshold(s: &Section<'_>, current: Threshold) -> Result<Threshold, KeyError> {
+        // Values a kind starts from when the file switches to it.
+        let (mut fraction, mut min_peak) = (0.4, 0.0);
+        let mut stable = match BlobParams::default().threshold {
+            Threshold::Stable { delta, max_variation, min_diversity, disjoint } => {
+                (delta, max_variation, min_diversity, disjoint)
+            }
+            _ => (0.02, 1.0, 0.0, true),
+        };
+        let kind = match current {
+            Threshold::Relative(f) => {
+                fraction = f;
+                "relative"
+            }
+            Threshold::Otsu => "otsu",
+            Threshold::Peak { fraction: f, min_peak: m } => {
+                (fraction, min_peak) = (f, m);
+                "peak"
+            }
+            Threshold::Stable { delta, max_variation, min_diversity, disjoint } => {
+                stable = (delta, max_variation, min_diversity, disjoint);
+                "stable"
+            }
+        };
+        let kind = s.choice("threshold", kind, &["relative", "otsu", "peak", "stable"])?;
+        let used_by: [(&str, &[&str]); 5] = [
+            ("threshold_fraction", &["relative", "peak"]),
+            ("min_peak", &["peak"]),
+            ("stable_delta", &["stable"]),
+            ("max_variation", &["stable"]),
+            ("min_diversity", &["stable"]),
+        ];
+        let has = |k: &str| s.table().is_some_and(|t| t.contains_key(k));
+        for (key, kinds) in used_by.iter().chain(&[("disjoint", &["stable"][..])]) {
+            if has(key) && !kinds.contains(&kind) {
+                let with: Vec<String> =
+                    kinds.iter().map(|k| format!("threshold = \"{k}\"")).collect();
+                return Err(KeyError::new(
+                    s.key_path(key),
+                    format!("only used with {}", with.join(" or ")),
+                ));
+            }
+        }
+        Ok(match kind {
+            "otsu" => Threshold::Otsu,
+            "peak" => Threshold::Peak {
+                fraction: f32_or(s, "threshold_fraction", fraction)?,
+                min_peak: f32_or(s, "min_peak", min_peak)?,
+            },
+            "stable" => Threshold::Stable {
+                delta: f32_or(s, "stable_delta", stable.0)?,
+                max_variation: f32_or(s, "max_variation", stable.1)?,
+                min_diversity: f32_or(s, "min_diversity", stable.2)?,
+                disjoint: s.bool_or("disjoint", stable.3)?,
+            },
+            _ => Threshold::Relative(f32_or(s, "threshold_fraction", fraction)?),
+        })
     }
 
     fn saliency_tracker(s: &Section<'_>, d: KnnParams) -> Result<KnnParams, KeyError> {
@@ -392,6 +447,16 @@ mod tests {
         assert_eq!(c.saliency_tracker.k, 6);
         assert_eq!(c.saliency_tracker.gate_px, 45.0);
         assert_eq!(c.saliency_tracker.point, TrackPoint::Centre);
+        let stable = parse("[saliency]\nthreshold = \"stable\"\nmax_variation = 0.5\n").unwrap();
+        assert_eq!(
+            stable.saliency.blobs.threshold,
+            Threshold::Stable {
+                delta: 0.02,
+                max_variation: 0.5,
+                min_diversity: 0.0,
+                disjoint: true
+            }
+        );
         // `false` turns an optional cap off again.
         let off = parse("[surf]\nmax_points = false\n").unwrap();
         assert_eq!(off.surf.hessian.max_points, None);
@@ -433,6 +498,18 @@ mod tests {
         refused(
             "[saliency]\nequalisation = \"stretch\"\nstretch_percent = [99, 1]\n",
             "saliency.equalisation: percentiles must satisfy 0 <= low < high <= 100",
+        );
+        refused(
+            "[saliency]\nthreshold = \"otsu\"\nthreshold_fraction = 0.3\n",
+            "saliency.threshold_fraction: only used with threshold = \"relative\" or threshold = \"peak\"",
+        );
+        refused(
+            "[saliency]\ndisjoint = false\n",
+            "saliency.disjoint: only used with threshold = \"stable\"",
+        );
+        refused(
+            "[saliency]\nthreshold = \"stable\"\nstable_delta = 0.9\n",
+            "saliency.stable_delta",
         );
         refused("[saliency]\nmin_area_px = -3\n", "saliency.min_area_px");
         refused(
