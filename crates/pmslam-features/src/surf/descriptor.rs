@@ -13,7 +13,7 @@ pub const ORIENTATION_RADIUS: i32 = 6;
 pub const ORIENTATION_HAAR_SIDE: f32 = 4.0;
 /// Orientation: sigma of the Gaussian weighting the responses, in units of `s`.
 pub const ORIENTATION_SIGMA: f32 = 2.5;
-/// Orientation: width of the sliding angular window.
+/// Orientation: width of the sliding angular window of [`OrientationMethod::SlidingWindow`].
 pub const ORIENTATION_WINDOW: f32 = PI / 3.0;
 /// Descriptor: side of the square window, in units of `s`.
 pub const DESCRIPTOR_WINDOW: usize = 20;
@@ -23,8 +23,11 @@ pub const SUBREGIONS: usize = 4;
 pub const SAMPLES_PER_SUBREGION: usize = 5;
 /// Descriptor: side of the Haar wavelets, in units of `s`.
 pub const DESCRIPTOR_HAAR_SIDE: f32 = 2.0;
-/// Descriptor: sigma of the Gaussian centred on the keypoint, in units of `s`.
-pub const DESCRIPTOR_SIGMA: f32 = 3.3;
+/// Descriptor: sigma of the Gaussian centred on the keypoint, in units of `s`. Bay et al.
+/// use 3.3; measured on the peers' 15 warped pairs, 4.5 raises the matching score by 0.02-0.03
+/// (0.633 -> 0.658 with the other defaults; 2.5: 0.637 -> 0.612 direction, 6: flat): the
+/// outer sub-regions, which a small orientation error moves the most, are still worth weight.
+pub const DESCRIPTOR_SIGMA: f32 = 4.5;
 /// Length of a descriptor: 4x4 sub-regions x (Σdx, Σ|dx|, Σdy, Σ|dy|).
 pub const DESCRIPTOR_LEN: usize = SUBREGIONS * SUBREGIONS * 4;
 
@@ -33,6 +36,23 @@ pub const DESCRIPTOR_LEN: usize = SUBREGIONS * SUBREGIONS * 4;
 /// the orientation cost, so Bay's 1 is kept.
 pub const ORIENTATION_SUBSTEPS: usize = 1;
 const SAMPLES: usize = DESCRIPTOR_WINDOW; // 20 samples per side of the window
+
+/// How the dominant orientation is found (§4.1 of Bay et al. for both).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OrientationMethod {
+    /// The direction of the sum of all the Gaussian-weighted Haar responses (side 4s, radius
+    /// 6s, sigma 2.5s), i.e. of the image gradient smoothed at about 2.7s. Measured on the
+    /// peers' 15 warped pairs against the homography's rotation: 6 % of the repeated points
+    /// off by more than 20 degrees (10 % with the sliding window), and the matching score
+    /// 0.61 against 0.55 with Bay's descriptor. The sliding window's winner jumps between
+    /// windows when two gradient clusters are of similar strength; the sum moves continuously.
+    /// One linear filter: about a tenth of the sliding window's cost.
+    #[default]
+    GradientSum,
+    /// Bay et al.: the longest sum of the responses over a window of pi/3 slid around the
+    /// circle.
+    SlidingWindow,
+}
 
 /// Tuning of [`SurfDescriptor`].
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -46,11 +66,25 @@ pub struct DescriptorParams {
     /// frame with 1000 points); measured on the peers' 15 pairs it raises the matching score
     /// from 0.515 to 0.554. Default `true`.
     pub exact_sampling: bool,
+    /// How the orientation is found (unless upright). Default
+    /// [`OrientationMethod::GradientSum`].
+    pub orientation: OrientationMethod,
+    /// Spread each of the 20x20 samples over the (up to) four nearest sub-regions with
+    /// bilinear weights (as SIFT's histograms) instead of only its own, so a sample crossing a
+    /// sub-region border under a small shift, rotation or scale error changes the descriptor
+    /// gradually. Measured on the peers' 15 pairs: matching score +0.005 to +0.015 (the
+    /// descriptor sums cost ~1 % of the frame). Default `true`.
+    pub soft_binning: bool,
 }
 
 impl Default for DescriptorParams {
     fn default() -> Self {
-        Self { upright: false, exact_sampling: true }
+        Self {
+            upright: false,
+            exact_sampling: true,
+            orientation: OrientationMethod::GradientSum,
+            soft_binning: true,
+        }
     }
 }
 
@@ -84,8 +118,47 @@ pub struct SurfDescriptor {
     /// Orientation samples: lattice offsets (units of `s / ORIENTATION_SUBSTEPS`) and
     /// Gaussian weights.
     orientation_samples: Vec<(usize, usize, f32)>,
-    /// Gaussian weights of the 20x20 descriptor samples.
-    weights: [[f32; SAMPLES]; SAMPLES],
+    /// [`OrientationMethod::GradientSum`] as weights on the orientation lattice (x and y).
+    gradient_mask: Box<[[[f64; 2]; LATTICE]; LATTICE]>,
+    /// Per sample index (0..20): the one-axis Gaussian weight times the bilinear weights of
+    /// the two nearest sub-regions (`soft_binning`), or of its own sub-region only.
+    bins: [[(usize, f32); 2]; SAMPLES],
+}
+
+/// Half-side of a Haar wavelet of the orientation, in lattice steps.
+const HALF: usize = ORIENTATION_HAAR_SIDE as usize / 2 * ORIENTATION_SUBSTEPS;
+/// Lattice half-width (nodes from the centre to the edge) of the orientation.
+const LATTICE_R: usize = ORIENTATION_RADIUS as usize * ORIENTATION_SUBSTEPS + HALF;
+/// Orientation lattice nodes per side.
+const LATTICE: usize = 2 * LATTICE_R + 1;
+
+/// The x (`k = 0`) and y (`k = 1`) Haar wavelets of side `2 HALF` lattice steps centred on
+/// lattice node (row `r`, column `c`), as (row, column, weight) corner terms: right minus
+/// left, bottom minus top.
+fn wavelet_terms(r: usize, c: usize, k: usize) -> [(usize, usize, i32); 6] {
+    let at = |dr: isize, dc: isize| {
+        ((r as isize + dr * HALF as isize) as usize, (c as isize + dc * HALF as isize) as usize)
+    };
+    let t = |(rr, cc): (usize, usize), w: i32| (rr, cc, w);
+    if k == 0 {
+        [
+            t(at(1, 1), 1),
+            t(at(-1, 1), -1),
+            t(at(1, 0), -2),
+            t(at(-1, 0), 2),
+            t(at(1, -1), 1),
+            t(at(-1, -1), -1),
+        ]
+    } else {
+        [
+            t(at(1, 1), 1),
+            t(at(1, -1), -1),
+            t(at(0, 1), -2),
+            t(at(0, -1), 2),
+            t(at(-1, 1), 1),
+            t(at(-1, -1), -1),
+        ]
+    }
 }
 
 impl SurfDescriptor {
@@ -109,14 +182,29 @@ impl SurfDescriptor {
                 }
             }
         }
-        let mut weights = [[0.0; SAMPLES]; SAMPLES];
-        for (v, row) in weights.iter_mut().enumerate() {
-            for (u, wgt) in row.iter_mut().enumerate() {
-                let (ou, ov) = (sample_offset(u), sample_offset(v));
-                *wgt = (-(ou * ou + ov * ov) / (2.0 * DESCRIPTOR_SIGMA * DESCRIPTOR_SIGMA)).exp();
+        let mut gradient_mask = Box::new([[[0.0f64; 2]; LATTICE]; LATTICE]);
+        for &(i, j, wgt) in &orientation_samples {
+            for k in 0..2 {
+                for (rr, cc, w) in wavelet_terms(j + HALF, i + HALF, k) {
+                    gradient_mask[rr][cc][k] += f64::from(wgt) * f64::from(w);
+                }
             }
         }
-        Ok(Self { params, orientation_samples, weights })
+        let bins = std::array::from_fn(|u| {
+            let g = (-sample_offset(u).powi(2) / (2.0 * DESCRIPTOR_SIGMA * DESCRIPTOR_SIGMA)).exp();
+            if params.soft_binning {
+                // Sub-region centres at t = 0..=3 in units of a sub-region; clamped at the
+                // outer half sub-regions, so every sample keeps its full weight.
+                let t = ((u as f32 + 0.5) / SAMPLES_PER_SUBREGION as f32 - 0.5)
+                    .clamp(0.0, (SUBREGIONS - 1) as f32);
+                let i0 = (t as usize).min(SUBREGIONS - 2);
+                let f = t - i0 as f32;
+                [(i0, g * (1.0 - f)), (i0 + 1, g * f)]
+            } else {
+                [(u / SAMPLES_PER_SUBREGION, g), (u / SAMPLES_PER_SUBREGION, 0.0)]
+            }
+        });
+        Ok(Self { params, orientation_samples, gradient_mask, bins })
     }
 
     /// The parameters.
@@ -181,9 +269,8 @@ impl SurfDescriptor {
         kp: &Keypoint,
         samples: &mut Vec<(f32, f32, f32)>,
     ) -> f32 {
-        const HALF: usize = ORIENTATION_HAAR_SIDE as usize / 2 * ORIENTATION_SUBSTEPS;
-        const R: usize = ORIENTATION_RADIUS as usize * ORIENTATION_SUBSTEPS + HALF;
-        const N: usize = 2 * R + 1;
+        const R: usize = LATTICE_R;
+        const N: usize = LATTICE;
         let step = kp.scale / ORIENTATION_SUBSTEPS as f32;
         // Lattice of integral values at (x + k step, y + l step), k, l in -R..=R; nodes of one
         // column share their horizontal interpolation, nodes of one row the vertical one.
@@ -198,6 +285,24 @@ impl SurfDescriptor {
             for (c, &(iu, fu)) in row.iter_mut().zip(&cols) {
                 *c = Corner::from_cell(integral, iu, fu, iv, fv);
             }
+        }
+        if self.params.orientation == OrientationMethod::GradientSum {
+            // Every row of the mask sums to zero (each wavelet's rows do), so subtracting the
+            // row's first node is exact and leaves box sums, small non-negative integers.
+            let (mut sx, mut sy) = (0.0f64, 0.0f64);
+            for (row, mask) in lattice.iter().zip(self.gradient_mask.iter()) {
+                let base = row[0].base;
+                for (c, m) in row.iter().zip(mask) {
+                    let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
+                    sx += m[0] * v;
+                    sy += m[1] * v;
+                }
+            }
+            if sx == 0.0 && sy == 0.0 {
+                return 0.0;
+            }
+            let a = sy.atan2(sx) as f32;
+            return if a < 0.0 { (a + TAU).min(TAU - f32::EPSILON * 4.0) } else { a };
         }
         samples.clear();
         for &(i, j, wgt) in &self.orientation_samples {
@@ -297,21 +402,30 @@ impl SurfDescriptor {
                 }
             }
         }
+        // The Gaussian and the sub-region weights are products of one-axis factors: each row
+        // of samples is summed into four column bins first, then the rows into row bins.
         let mut sums = [[0.0f32; 4]; SUBREGIONS * SUBREGIONS];
         for v in 0..SAMPLES {
+            let mut row_bins = [[0.0f32; 4]; SUBREGIONS];
             for u in 0..SAMPLES {
-                let wgt = self.weights[v][u];
                 let (c00, c01) = (cell[v][u], cell[v][u + 1]);
                 let (c10, c11) = (cell[v + 1][u], cell[v + 1][u + 1]);
                 // Wavelets in the keypoint's frame: right minus left, lower minus upper.
-                let rx = wgt * (c01 + c11 - c00 - c10);
-                let ry = wgt * (c10 + c11 - c00 - c01);
-                let sub =
-                    &mut sums[(v / SAMPLES_PER_SUBREGION) * SUBREGIONS + u / SAMPLES_PER_SUBREGION];
-                sub[0] += rx;
-                sub[1] += rx.abs();
-                sub[2] += ry;
-                sub[3] += ry.abs();
+                let rx = c01 + c11 - c00 - c10;
+                let ry = c10 + c11 - c00 - c01;
+                let r = [rx, rx.abs(), ry, ry.abs()];
+                for &(b, wu) in &self.bins[u] {
+                    for (acc, x) in row_bins[b].iter_mut().zip(r) {
+                        *acc += wu * x;
+                    }
+                }
+            }
+            for &(bv, wv) in &self.bins[v] {
+                for (bu, rb) in row_bins.iter().enumerate() {
+                    for (acc, x) in sums[bv * SUBREGIONS + bu].iter_mut().zip(rb) {
+                        *acc += wv * x;
+                    }
+                }
             }
         }
         let mut values = [0.0f32; DESCRIPTOR_LEN];

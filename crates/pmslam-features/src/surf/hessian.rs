@@ -38,7 +38,7 @@ pub struct HessianParams {
     /// (`(0, 1]`; 0.5 is Lowe's rule, 1 OpenCV's). Default 1.
     pub max_offset: f32,
     /// How the scale is interpolated between the three filter sizes around a maximum.
-    /// Default [`ScaleInterpolation::LogLog`].
+    /// Default [`ScaleInterpolation::LogFit`].
     pub scale_interpolation: ScaleInterpolation,
 }
 
@@ -47,17 +47,24 @@ pub struct HessianParams {
 pub enum ScaleInterpolation {
     /// Bay et al.: the scale offset of the 3-D quadratic fit, linear in filter size `L`.
     /// Filter sizes 40 % apart make it biased: up to +13 % on Gaussian blobs (measured with
-    /// the closed-form box responses; see `tests/localisation.rs`). On the peers' 15 warped
-    /// pairs it nevertheless matches better (matching score 0.587 against 0.554, overlap
-    /// repeatability 0.813 against 0.805): a smooth, monotone map of the offset is what
-    /// cross-image consistency needs, and the bias only enlarges the descriptor window.
+    /// the closed-form box responses; see `tests/localisation.rs`), outside the 5 %.
+    /// On the peers' 15 warped pairs it nevertheless matches best (matching score 0.668,
+    /// against 0.658 for `LogFit` and 0.634 for `LogLog`, with the default descriptor).
     Linear,
     /// A parabola through `(ln L, ln det)` of the three layers (the response of a blob is
     /// close to a Gaussian in log scale), falling back to `(ln L, det)` when a neighbour's
     /// determinant is not positive: within ~1 % on the same blobs (the 5 % criterion).
     /// The x, y offsets still come from the 3-D fit.
-    #[default]
     LogLog,
+    /// The 3-D quadratic fit itself with its scale axis in `ln L` (the three filter sizes
+    /// are unevenly spaced there: 9, 15, 21 are 0.51 and 0.34 apart), the scale offset read
+    /// as `L = L_m exp(ds)`. Within 5 % on the same Gaussian blobs (`tests/localisation.rs`)
+    /// and the most consistent across images: on the peers' 15 warped pairs the log-ratio of
+    /// matched scales to the homography's has a spread of 0.114 against 0.120 (`Linear`) and
+    /// 0.130 (`LogLog`); matching score 0.658 against `LogLog`'s 0.634 (one-to-one
+    /// repeatability 0.758 against 0.762).
+    #[default]
+    LogFit,
 }
 
 impl Default for HessianParams {
@@ -68,7 +75,7 @@ impl Default for HessianParams {
             threshold: 0.0002,
             max_points: None,
             max_offset: 1.0,
-            scale_interpolation: ScaleInterpolation::LogLog,
+            scale_interpolation: ScaleInterpolation::LogFit,
         }
     }
 }
@@ -346,16 +353,27 @@ fn interpolate(
         f64::from(views[l].at((i as isize + di) as usize, (j as isize + dj) as usize))
     };
     let c = v(m, 0, 0);
-    // Derivatives in sample units (x, y: one octave step; s: one layer).
+    // Scale-axis coordinates of the layers below and above: one layer each (sample units),
+    // or for `LogFit` the distances in ln L (uneven: ln 15 - ln 9 > ln 21 - ln 15).
+    let side_ln = |l: usize| (views[l].side as f64).ln();
+    let (a, b) = match ctx.rule {
+        ScaleInterpolation::LogFit => (side_ln(m) - side_ln(m - 1), side_ln(m + 1) - side_ln(m)),
+        ScaleInterpolation::Linear | ScaleInterpolation::LogLog => (1.0, 1.0),
+    };
+    // Derivatives (x, y: one octave step; s: as above). On the scale axis the parabola through
+    // (-a, f_a), (0, c), (b, f_b); with a = b = 1 these are the central differences.
     let gx = (v(m, 1, 0) - v(m, -1, 0)) / 2.0;
     let gy = (v(m, 0, 1) - v(m, 0, -1)) / 2.0;
-    let gs = (v(m + 1, 0, 0) - v(m - 1, 0, 0)) / 2.0;
+    let (fa, fb) = (v(m - 1, 0, 0) - c, v(m + 1, 0, 0) - c);
+    let hss = 2.0 * (a * fb + b * fa) / (a * b * (a + b));
+    let gs = (fb - hss * b * b / 2.0) / b;
     let hxx = v(m, 1, 0) + v(m, -1, 0) - 2.0 * c;
     let hyy = v(m, 0, 1) + v(m, 0, -1) - 2.0 * c;
-    let hss = v(m + 1, 0, 0) + v(m - 1, 0, 0) - 2.0 * c;
     let hxy = (v(m, 1, 1) - v(m, -1, 1) - v(m, 1, -1) + v(m, -1, -1)) / 4.0;
-    let hxs = (v(m + 1, 1, 0) - v(m + 1, -1, 0) - v(m - 1, 1, 0) + v(m - 1, -1, 0)) / 4.0;
-    let hys = (v(m + 1, 0, 1) - v(m + 1, 0, -1) - v(m - 1, 0, 1) + v(m - 1, 0, -1)) / 4.0;
+    let hxs =
+        (v(m + 1, 1, 0) - v(m + 1, -1, 0) - v(m - 1, 1, 0) + v(m - 1, -1, 0)) / (2.0 * (a + b));
+    let hys =
+        (v(m + 1, 0, 1) - v(m + 1, 0, -1) - v(m - 1, 0, 1) + v(m - 1, 0, -1)) / (2.0 * (a + b));
     // Solve H d = -g by Cramer's rule (H symmetric).
     let det = hxx * (hyy * hss - hys * hys) - hxy * (hxy * hss - hys * hxs)
         + hxs * (hxy * hys - hyy * hxs);
@@ -373,7 +391,9 @@ fn interpolate(
         + bx * (hxy * hys - hyy * hxs))
         / det;
     let lim = f64::from(ctx.max_offset);
-    if !(dx.abs() <= lim && dy.abs() <= lim && ds.abs() <= lim) {
+    // The scale offset in layers, for the limit.
+    let ds_layers = if ds >= 0.0 { ds / b } else { ds / a };
+    if !(dx.abs() <= lim && dy.abs() <= lim && ds_layers.abs() <= lim) {
         return None;
     }
     let response = c + 0.5 * (gx * dx + gy * dy + gs * ds);
@@ -385,6 +405,7 @@ fn interpolate(
             let ys = if vs.iter().all(|&d| d > 0.0) { vs.map(f64::ln) } else { vs };
             parabola_vertex(xs, ys).map_or(views[m].side as f64, f64::exp)
         }
+        ScaleInterpolation::LogFit => views[m].side as f64 * ds.exp(),
     };
     let (x, y, step) = (i * ctx.step, j * ctx.step, ctx.step as f64);
     Some(Keypoint {

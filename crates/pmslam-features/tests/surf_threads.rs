@@ -1,0 +1,66 @@
+//! SURF output is bit-identical on one and two rayon threads (keypoints, orientations and
+//! descriptors), on a synthetic texture and, when present, the peers' timing image.
+// Test and bench code: a panic (unwrap) is how a failure is reported.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+
+use image::GrayImage;
+use pmslam_features::surf::{Surf, SurfFeatures, SurfParams};
+
+fn texture() -> GrayImage {
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let noise: Vec<f32> = (0..64 * 64)
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        })
+        .collect();
+    // Bilinear upsampling of 64 x 64 noise to 320 x 240: blobs at several scales.
+    GrayImage::from_fn(320, 240, |x, y| {
+        let (u, v) = (x as f32 / 5.0, y as f32 / 5.0);
+        let (i, j) = ((u as usize).min(62), (v as usize).min(62));
+        let (fu, fv) = (u - i as f32, v - j as f32);
+        let n = |a: usize, b: usize| noise[b * 64 + a];
+        let val = n(i, j) * (1.0 - fu) * (1.0 - fv)
+            + n(i + 1, j) * fu * (1.0 - fv)
+            + n(i, j + 1) * (1.0 - fu) * fv
+            + n(i + 1, j + 1) * fu * fv;
+        image::Luma([(40.0 + 180.0 * val) as u8])
+    })
+}
+
+fn run(img: &GrayImage, threads: usize) -> SurfFeatures {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let mut surf = Surf::new(SurfParams::default()).unwrap();
+    pool.install(|| surf.detect_and_describe(img))
+}
+
+fn bits(f: &SurfFeatures) -> Vec<u32> {
+    let mut out = Vec::new();
+    for (k, d) in f.keypoints.iter().zip(&f.descriptors) {
+        for v in [k.x, k.y, k.scale, k.response, k.angle.unwrap_or(-1.0)] {
+            out.push(v.to_bits());
+        }
+        out.extend(d.values.iter().map(|v| v.to_bits()));
+    }
+    out
+}
+
+#[test]
+fn one_and_two_threads_give_identical_features() {
+    let mut images = vec![texture()];
+    let gravel = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/peers/vision/images/gravel.png");
+    if let Ok(img) = pmslam_features::gray::load_gray(&gravel) {
+        images.push(img);
+    }
+    for img in &images {
+        let (a, b) = (run(img, 1), run(img, 2));
+        assert!(a.keypoints.len() > 50, "only {} points", a.keypoints.len());
+        assert_eq!(a.keypoints.len(), b.keypoints.len());
+        assert!(bits(&a) == bits(&b), "outputs differ between 1 and 2 threads");
+    }
+}
