@@ -64,3 +64,20 @@ fn one_and_two_threads_give_identical_features() {
         assert!(bits(&a) == bits(&b), "outputs differ between 1 and 2 threads");
     }
 }
+
+#[test]
+fn a_reused_extractor_gives_what_a_fresh_one_gives() {
+    // The detector keeps its response layers between frames (and only clears them when the
+    // frame size changes): frame after frame, and across a size change, the output must
+    // equal that of a new extractor.
+    let big = texture();
+    let shifted = GrayImage::from_fn(320, 240, |x, y| *big.get_pixel((x + 7) % 320, (y + 3) % 240));
+    let small = GrayImage::from_fn(200, 150, |x, y| *big.get_pixel(x + 50, y + 40));
+    let mut reused = Surf::new(SurfParams::default()).unwrap();
+    for img in [&big, &shifted, &small, &big, &shifted] {
+        let fresh = Surf::new(SurfParams::default()).unwrap().detect_and_describe(img);
+        let again = reused.detect_and_describe(img);
+        assert!(!fresh.keypoints.is_empty());
+        assert!(bits(&fresh) == bits(&again), "a reused extractor differs from a fresh one");
+    }
+}

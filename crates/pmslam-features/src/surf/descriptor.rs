@@ -464,7 +464,7 @@ impl Corner {
     /// is exact for the piecewise-constant image.
     #[inline]
     fn axis(e: f32, n: usize) -> (usize, f32) {
-        let u = (e + 0.5).clamp(0.0, n as f32);
+        let u = (e + 0.5).max(0.0).min(n as f32);
         // Truncation is floor here (u >= 0); NaN becomes 0. Through i32, which is one
         // instruction (a float to usize cast is several); frames are far below 2^31 px.
         let i = (u as i32 as usize).min(n - 1);
@@ -476,9 +476,9 @@ impl Corner {
         let stride = integral.stride();
         let d = integral.data();
         let k = iv * stride + iu;
-        // Two-element row slices: two bounds checks instead of four.
-        let (top, bot) = (&d[k..k + 2], &d[k + stride..k + stride + 2]);
-        let (a, b, c, e) = (top[0], top[1], bot[0], bot[1]);
+        // One slice covering both rows: one bounds check for the four reads.
+        let cell = &d[k..k + stride + 2];
+        let (a, b, c, e) = (cell[0], cell[1], cell[stride], cell[stride + 1]);
         let db = b.wrapping_sub(a) as i32 as f32;
         let dc = c.wrapping_sub(a) as i32 as f32;
         let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;

@@ -143,6 +143,8 @@ struct Layer {
     step: usize,
     cols: usize,
     rows: usize,
+    /// Image size the layer was last filled for (its zero border depends on it).
+    image: (usize, usize),
     det: Vec<f32>,
 }
 
@@ -249,12 +251,24 @@ impl FastHessian {
             let first_new = if octave == 0 { 0 } else { 2 };
             for i in first_new..LAYERS_PER_OCTAVE {
                 let layer = &mut self.layers[Self::layer_index(octave, i)];
-                layer.side = filter_side(octave, i);
-                layer.step = step;
-                layer.cols = (w - 1) / step + 1;
-                layer.rows = (h - 1) / step + 1;
-                layer.det.clear();
-                layer.det.resize(layer.cols * layer.rows, 0.0);
+                let side = filter_side(octave, i);
+                let (cols, rows) = ((w - 1) / step + 1, (h - 1) / step + 1);
+                // fill_layer writes the same interior for the same geometry, so the zero
+                // border left from the last frame is still valid: clearing the whole layer
+                // (a serial memset) is only needed when the geometry changes.
+                let same = layer.side == side
+                    && layer.step == step
+                    && layer.image == (w, h)
+                    && layer.det.len() == cols * rows;
+                if !same {
+                    layer.side = side;
+                    layer.step = step;
+                    layer.cols = cols;
+                    layer.rows = rows;
+                    layer.image = (w, h);
+                    layer.det.clear();
+                    layer.det.resize(cols * rows, 0.0);
+                }
                 fill_layer(layer, integral);
             }
         }
