@@ -367,46 +367,55 @@ fn interpolate(
         f64::from(views[l].at((i as isize + di) as usize, (j as isize + dj) as usize))
     };
     let c = v(m, 0, 0);
-    // Scale-axis coordinates of the layers below and above: one layer each (sample units),
-    // or for `LogFit` the distances in ln L (uneven: ln 15 - ln 9 > ln 21 - ln 15).
-    let side_ln = |l: usize| (views[l].side as f64).ln();
-    let (a, b) = match ctx.rule {
-        ScaleInterpolation::LogFit => (side_ln(m) - side_ln(m - 1), side_ln(m + 1) - side_ln(m)),
-        ScaleInterpolation::Linear | ScaleInterpolation::LogLog => (1.0, 1.0),
-    };
-    // Derivatives (x, y: one octave step; s: as above). On the scale axis the parabola through
-    // (-a, f_a), (0, c), (b, f_b); with a = b = 1 these are the central differences.
     let gx = (v(m, 1, 0) - v(m, -1, 0)) / 2.0;
     let gy = (v(m, 0, 1) - v(m, 0, -1)) / 2.0;
-    let (fa, fb) = (v(m - 1, 0, 0) - c, v(m + 1, 0, 0) - c);
-    let hss = 2.0 * (a * fb + b * fa) / (a * b * (a + b));
-    let gs = (fb - hss * b * b / 2.0) / b;
     let hxx = v(m, 1, 0) + v(m, -1, 0) - 2.0 * c;
     let hyy = v(m, 0, 1) + v(m, 0, -1) - 2.0 * c;
     let hxy = (v(m, 1, 1) - v(m, -1, 1) - v(m, 1, -1) + v(m, -1, -1)) / 4.0;
-    let hxs =
-        (v(m + 1, 1, 0) - v(m + 1, -1, 0) - v(m - 1, 1, 0) + v(m - 1, -1, 0)) / (2.0 * (a + b));
-    let hys =
-        (v(m + 1, 0, 1) - v(m + 1, 0, -1) - v(m - 1, 0, 1) + v(m - 1, 0, -1)) / (2.0 * (a + b));
-    // Solve H d = -g by Cramer's rule (H symmetric).
-    let det = hxx * (hyy * hss - hys * hys) - hxy * (hxy * hss - hys * hxs)
-        + hxs * (hxy * hys - hyy * hxs);
-    if !det.is_finite() || det.abs() < f64::MIN_POSITIVE {
-        return None;
-    }
-    let (bx, by, bs) = (-gx, -gy, -gs);
-    let dx = (bx * (hyy * hss - hys * hys) - hxy * (by * hss - hys * bs)
-        + hxs * (by * hys - hyy * bs))
-        / det;
-    let dy = (hxx * (by * hss - hys * bs) - bx * (hxy * hss - hys * hxs)
-        + hxs * (hxy * bs - by * hxs))
-        / det;
-    let ds = (hxx * (hyy * bs - by * hys) - hxy * (hxy * bs - by * hxs)
-        + bx * (hxy * hys - hyy * hxs))
-        / det;
+    let (fa, fb) = (v(m - 1, 0, 0) - c, v(m + 1, 0, 0) - c);
+    let sxs = v(m + 1, 1, 0) - v(m + 1, -1, 0) - v(m - 1, 1, 0) + v(m - 1, -1, 0);
+    let sys = v(m + 1, 0, 1) - v(m + 1, 0, -1) - v(m - 1, 0, 1) + v(m - 1, 0, -1);
+    // The 3-D fit with the layers below and above at scale coordinates -a and +b: one layer
+    // each (sample units) or, for `LogFit`, their distances in ln L. On the scale axis the
+    // parabola through (-a, f_a), (0, c), (b, f_b): with a = b = 1, the central differences.
+    // Returns (dx, dy, ds, gs); `None` when degenerate.
+    let fit = |a: f64, b: f64| -> Option<(f64, f64, f64, f64)> {
+        let hss = 2.0 * (a * fb + b * fa) / (a * b * (a + b));
+        let gs = (fb - hss * b * b / 2.0) / b;
+        let hxs = sxs / (2.0 * (a + b));
+        let hys = sys / (2.0 * (a + b));
+        // Solve H d = -g by Cramer's rule (H symmetric).
+        let det = hxx * (hyy * hss - hys * hys) - hxy * (hxy * hss - hys * hxs)
+            + hxs * (hxy * hys - hyy * hxs);
+        if !det.is_finite() || det.abs() < f64::MIN_POSITIVE {
+            return None;
+        }
+        let (bx, by, bs) = (-gx, -gy, -gs);
+        let dx = (bx * (hyy * hss - hys * hys) - hxy * (by * hss - hys * bs)
+            + hxs * (by * hys - hyy * bs))
+            / det;
+        let dy = (hxx * (by * hss - hys * bs) - bx * (hxy * hss - hys * hxs)
+            + hxs * (hxy * bs - by * hxs))
+            / det;
+        let ds = (hxx * (hyy * bs - by * hys) - hxy * (hxy * bs - by * hxs)
+            + bx * (hxy * hys - hyy * hxs))
+            / det;
+        Some((dx, dy, ds, gs))
+    };
+    let (dx, dy, ds, gs, ds_layers) = match ctx.rule {
+        ScaleInterpolation::Linear | ScaleInterpolation::LogLog => {
+            let (dx, dy, ds, gs) = fit(1.0, 1.0)?;
+            (dx, dy, ds, gs, ds)
+        }
+        ScaleInterpolation::LogFit => {
+            let side_ln = |l: usize| (views[l].side as f64).ln();
+            let (a, b) = (side_ln(m) - side_ln(m - 1), side_ln(m + 1) - side_ln(m));
+            let (dx, dy, ds, gs) = fit(a, b)?;
+            let ds_layers = if ds >= 0.0 { ds / b } else { ds / a };
+            (dx, dy, ds, gs, ds_layers)
+        }
+    };
     let lim = f64::from(ctx.max_offset);
-    // The scale offset in layers, for the limit.
-    let ds_layers = if ds >= 0.0 { ds / b } else { ds / a };
     if !(dx.abs() <= lim && dy.abs() <= lim && ds_layers.abs() <= lim) {
         return None;
     }
