@@ -38,8 +38,11 @@ pub struct HessianParams {
     /// (`(0, 1]`; 0.5 is Lowe's rule, 1 OpenCV's). Default 1.
     pub max_offset: f32,
     /// How the scale is interpolated between the three filter sizes around a maximum.
-    /// Default [`ScaleInterpolation::LogFit`].
+    /// Default [`ScaleInterpolation::LogLog`].
     pub scale_interpolation: ScaleInterpolation,
+    /// After the interpolation, refine each kept point's scale on the continuum of filter
+    /// sizes (see [`FastHessian::detect`]). Default `true`.
+    pub refine_scale: bool,
 }
 
 /// Sub-scale interpolation rule.
@@ -48,13 +51,15 @@ pub enum ScaleInterpolation {
     /// Bay et al.: the scale offset of the 3-D quadratic fit, linear in filter size `L`.
     /// Filter sizes 40 % apart make it biased: up to +13 % on Gaussian blobs (measured with
     /// the closed-form box responses; see `tests/localisation.rs`), outside the 5 %.
-    /// On the peers' 15 warped pairs it nevertheless matches best (matching score 0.668,
-    /// against 0.658 for `LogFit` and 0.634 for `LogLog`, with the default descriptor).
+    /// On the peers' 15 warped pairs it nevertheless matched best without
+    /// [`HessianParams::refine_scale`] (matching score 0.668, against 0.658 for `LogFit` and
+    /// 0.634 for `LogLog`).
     Linear,
     /// A parabola through `(ln L, ln det)` of the three layers (the response of a blob is
     /// close to a Gaussian in log scale), falling back to `(ln L, det)` when a neighbour's
     /// determinant is not positive: within ~1 % on the same blobs (the 5 % criterion).
     /// The x, y offsets still come from the 3-D fit.
+    #[default]
     LogLog,
     /// The 3-D quadratic fit itself with its scale axis in `ln L` (the three filter sizes
     /// are unevenly spaced there: 9, 15, 21 are 0.51 and 0.34 apart), the scale offset read
@@ -62,8 +67,9 @@ pub enum ScaleInterpolation {
     /// and the most consistent across images: on the peers' 15 warped pairs the log-ratio of
     /// matched scales to the homography's has a spread of 0.114 against 0.120 (`Linear`) and
     /// 0.130 (`LogLog`); matching score 0.658 against `LogLog`'s 0.634 (one-to-one
-    /// repeatability 0.758 against 0.762).
-    #[default]
+    /// repeatability 0.758 against 0.762). With [`HessianParams::refine_scale`] (the
+    /// default) the refinement decides the scale and the three rules end within 0.001 of
+    /// each other (0.677-0.678); `LogLog` keeps the better repeatability there.
     LogFit,
 }
 
@@ -75,7 +81,8 @@ impl Default for HessianParams {
             threshold: 0.0002,
             max_points: None,
             max_offset: 1.0,
-            scale_interpolation: ScaleInterpolation::LogFit,
+            scale_interpolation: ScaleInterpolation::LogLog,
+            refine_scale: true,
         }
     }
 }
@@ -238,6 +245,9 @@ impl FastHessian {
         points.sort_by(|a, b| b.response.total_cmp(&a.response));
         if let Some(n) = self.params.max_points {
             points.truncate(n);
+        }
+        if self.params.refine_scale {
+            points.par_iter_mut().for_each(|p| p.scale = refined_scale(integral, p));
         }
         points
     }
@@ -442,6 +452,90 @@ fn interpolate(
     })
 }
 
+/// Area-normalised determinant of Bay et al.'s box-filter Hessian of real-valued side `side`
+/// (lobes `side / 3` wide, `2 side / 3 - 1` long, the `Dxy` quadrants one pixel apart, as the
+/// discrete filters) centred on the real-valued point `(x, y)`, from real-valued box sums.
+/// At odd lobe widths and whole-pixel centres it is the detector's layer value.
+fn det_at(integral: &IntegralImage, x: f64, y: f64, side: f64) -> f64 {
+    let l = side / 3.0;
+    let (half, mid, long) = (side / 2.0, l / 2.0, l - 0.5);
+    // Edge offsets from the centre shared by the boxes: -half, -mid, -long, -0.5 - l, -0.5,
+    // and their mirrors; one axis lookup each.
+    let offsets = [-half, -mid, -long, -0.5 - l, -0.5, 0.5, 0.5 + l, long, mid, half];
+    let xs: [(usize, f64); 10] = std::array::from_fn(|k| integral.axis_x(x + offsets[k]));
+    let ys: [(usize, f64); 10] = std::array::from_fn(|k| integral.axis_y(y + offsets[k]));
+    let b = |x0: usize, y0: usize, x1: usize, y1: usize| {
+        integral.box_at_nodes(xs[x0], ys[y0], xs[x1], ys[y1])
+    };
+    // Indices into `offsets`.
+    const HALF: (usize, usize) = (0, 9);
+    const MID: (usize, usize) = (1, 8);
+    const LONG: (usize, usize) = (2, 7);
+    const OUT_L: usize = 3;
+    const IN_L: usize = 4;
+    const IN_R: usize = 5;
+    const OUT_R: usize = 6;
+    let dxx = b(HALF.0, LONG.0, HALF.1, LONG.1) - 3.0 * b(MID.0, LONG.0, MID.1, LONG.1);
+    let dyy = b(LONG.0, HALF.0, LONG.1, HALF.1) - 3.0 * b(LONG.0, MID.0, LONG.1, MID.1);
+    let dxy =
+        b(OUT_L, OUT_L, IN_L, IN_L) - b(IN_R, OUT_L, OUT_R, IN_L) - b(OUT_L, IN_R, IN_L, OUT_R)
+            + b(IN_R, IN_R, OUT_R, OUT_R);
+    let norm = 1.0 / (255.0 * side * side);
+    let w = f64::from(HESSIAN_DXY_WEIGHT);
+    (dxx * norm) * (dyy * norm) - (w * dxy * norm).powi(2)
+}
+
+/// Samples each side of the interpolated size in [`refined_scale`].
+const REFINE_SAMPLES: i32 = 4;
+/// Ratio of successive filter sizes in [`refined_scale`].
+const REFINE_RATIO: f64 = 1.12;
+
+/// The scale of `p` refined on the continuum of filter sizes: the determinant at the point is
+/// sampled at sizes `L r^k` (`L` the interpolated size, `r = 1.12`, `k = -4..=4`), and a
+/// least-squares parabola (in `ln L`) through the strongest sample and two on each side gives
+/// the scale. The interpolated scale is kept when that window does not fit in the samples or
+/// the parabola does not bend down.
+///
+/// Why: the pyramid's filter sizes are 30-70 % apart, and the three-layer interpolation is
+/// off by a different amount for the same structure seen at another zoom. Measured on the
+/// peers' 15 warped pairs with `LogLog`: the spread of the log-ratio between matched scales
+/// and the homography's falls from 0.130 to 0.112 (it was 0.10-0.22 on the zoom pairs), the
+/// orientation (computed at this scale) is off by > 20 degrees for 5.0 % of the repeated
+/// points instead of 6.2 %, and the matching score rises from 0.634 to 0.678 (the
+/// homography's true scale instead, as an oracle: 0.686). On the Gaussian blobs of
+/// `tests/localisation.rs` the worst scale error is 0.7 %. The five-sample fit matters: a
+/// three-sample parabola follows the small steps the pixel grid puts in the response (5 %
+/// errors on those blobs, 0.670 on the pairs). Costs ~10 % of a frame (9 filters of 8 boxes
+/// per point).
+fn refined_scale(integral: &IntegralImage, p: &Keypoint) -> f32 {
+    const N: usize = 2 * REFINE_SAMPLES as usize + 1;
+    let ratio_ln = REFINE_RATIO.ln();
+    let l0 = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
+    let (x, y) = (f64::from(p.x), f64::from(p.y));
+    let dets: [f64; N] = std::array::from_fn(|k| {
+        det_at(integral, x, y, l0 * ((k as f64 - f64::from(REFINE_SAMPLES)) * ratio_ln).exp())
+    });
+    let best = (0..N).fold(0, |b, k| if dets[k] > dets[b] { k } else { b });
+    if best < 2 || best + 2 >= N {
+        return p.scale;
+    }
+    // Least squares y = c0 + c1 t + c2 t^2 on t = -2..=2: closed form (sum t^2 = 10,
+    // sum t^4 = 34).
+    let w = &dets[best - 2..=best + 2];
+    let sum_y: f64 = w.iter().sum();
+    let sum_ty: f64 = w.iter().zip(-2i32..).map(|(v, t)| f64::from(t) * v).sum();
+    let sum_t2y: f64 = w.iter().zip(-2i32..).map(|(v, t)| f64::from(t * t) * v).sum();
+    let c1 = sum_ty / 10.0;
+    let c2 = (sum_t2y - 2.0 * sum_y) / 14.0;
+    // Also rejects NaN.
+    if c2.is_nan() || c2 >= 0.0 {
+        return p.scale;
+    }
+    let t = (-c1 / (2.0 * c2)).clamp(-2.0, 2.0);
+    let k = best as f64 - f64::from(REFINE_SAMPLES) + t;
+    (f64::from(p.scale) * (k * ratio_ln).exp()) as f32
+}
+
 /// Abscissa of the vertex of the parabola through three points with increasing `x`,
 /// clamped to `[x0, x2]`; `None` when the points do not bend downwards.
 fn parabola_vertex(x: [f64; 3], y: [f64; 3]) -> Option<f64> {
@@ -595,5 +689,41 @@ fn add_box_weighted<const W: i32>(
             let s = bot[ib].wrapping_sub(bot[ia]).wrapping_sub(top[ib]).wrapping_add(top[ia]);
             *v = v.wrapping_add((s as i32).wrapping_mul(W));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::GrayImage;
+
+    #[test]
+    fn the_real_valued_filter_equals_the_layers_at_their_sizes() {
+        // Two implementations of the same filter: whole-pixel box rows (fill_layer) and
+        // bilinear real-valued boxes (det_at), on a noise texture.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let img = GrayImage::from_fn(96, 96, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            image::Luma([(state >> 56) as u8])
+        });
+        let integral = IntegralImage::from_gray(&img);
+        let mut hessian = FastHessian::new(HessianParams { octaves: 1, ..Default::default() })
+            .expect("valid parameters");
+        hessian.compute_layers(&integral);
+        let mut checked = 0;
+        for layer in &hessian.layers {
+            for j in (20..76).step_by(7) {
+                for i in (20..76).step_by(5) {
+                    let want = f64::from(layer.det[j * layer.cols + i]);
+                    let got = det_at(&integral, i as f64, j as f64, layer.side as f64);
+                    // f32 layers: relative 1e-5 of the typical magnitude.
+                    assert!((got - want).abs() <= 1e-5 * want.abs().max(1e-4), "{got} vs {want}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 200);
     }
 }

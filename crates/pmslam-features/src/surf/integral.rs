@@ -96,6 +96,77 @@ impl IntegralImage {
     }
 }
 
+impl IntegralImage {
+    /// Node index and fraction along the x axis for the pixel-centre edge coordinate `x`
+    /// (table coordinate `x + 0.5`, clamped to `[0, width]`); see [`IntegralImage::at_node`].
+    #[inline]
+    pub(crate) fn axis_x(&self, x: f64) -> (usize, f64) {
+        Self::axis(x, self.width)
+    }
+
+    /// As [`IntegralImage::axis_x`] along y.
+    #[inline]
+    pub(crate) fn axis_y(&self, y: f64) -> (usize, f64) {
+        Self::axis(y, self.height)
+    }
+
+    #[inline]
+    fn axis(e: f64, n: usize) -> (usize, f64) {
+        let u = (e + 0.5).max(0.0).min(n as f64);
+        let i = (u as usize).min(n.saturating_sub(1));
+        (i, u - i as f64)
+    }
+
+    /// The table bilinear between nodes at `(x, y)` from [`IntegralImage::axis_x`] and
+    /// [`IntegralImage::axis_y`] (exact for the piecewise-constant image), as the entry at the
+    /// node below-left (wrapping `u32`) and the increment over it. Needs a non-empty image.
+    #[inline]
+    pub(crate) fn at_node(&self, (i, fu): (usize, f64), (j, fv): (usize, f64)) -> (u32, f64) {
+        let s = self.stride();
+        let k = j * s + i;
+        let cell = &self.data[k..k + s + 2];
+        let (a, b, c, e) = (cell[0], cell[1], cell[s], cell[s + 1]);
+        // Differences in wrapping u32 are exact increments (box sums).
+        let db = f64::from(b.wrapping_sub(a));
+        let dc = f64::from(c.wrapping_sub(a));
+        let de = f64::from(e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32);
+        (a, fu * db + fv * dc + fu * fv * de)
+    }
+
+    /// Sum over the box between the node positions `x0 <= x1`, `y0 <= y1` (from
+    /// [`IntegralImage::axis_x`] / [`IntegralImage::axis_y`]). Needs a non-empty image.
+    #[inline]
+    pub(crate) fn box_at_nodes(
+        &self,
+        x0: (usize, f64),
+        y0: (usize, f64),
+        x1: (usize, f64),
+        y1: (usize, f64),
+    ) -> f64 {
+        let (a, b, c, d) = (
+            self.at_node(x1, y1),
+            self.at_node(x0, y1),
+            self.at_node(x1, y0),
+            self.at_node(x0, y0),
+        );
+        // The node entries combine to a box sum (an exact integer: wrapping cancels).
+        let base = a.0.wrapping_sub(b.0).wrapping_sub(c.0).wrapping_add(d.0);
+        f64::from(base) + ((a.1 - b.1) - (c.1 - d.1))
+    }
+
+    /// Sum over the real-valued box `[x0, x1) x [y0, y1)` in pixel-centre coordinates of its
+    /// edges (pixel `k` spans `k - 0.5 .. k + 0.5`), clipped to the image; 0 for an empty or
+    /// inverted box. Exact for boxes of fewer than 2^32 / 255 pixels, up to `f64` rounding.
+    #[must_use]
+    #[cfg(test)]
+    pub(crate) fn box_sum_real(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> f64 {
+        if self.width == 0 || self.height == 0 || !(x1 > x0 && y1 > y0) {
+            return 0.0;
+        }
+        self.box_at_nodes(self.axis_x(x0), self.axis_y(y0), self.axis_x(x1), self.axis_y(y1))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -122,6 +193,36 @@ mod tests {
                 }
             }
             prop_assert_eq!(table.box_sum(x0, y0, x1, y1), direct);
+        }
+    }
+
+    proptest! {
+        // Against the direct sum with fractional pixel coverage (the piecewise-constant
+        // image): each pixel weighted by the overlap of its unit square with the box.
+        #[test]
+        fn real_box_sum_equals_the_area_weighted_sum(
+            w in 1u32..16, h in 1u32..16, seed in any::<u64>(),
+            x0 in -3.0f64..18.0, y0 in -3.0f64..18.0, dx in 0.01f64..12.0, dy in 0.01f64..12.0,
+        ) {
+            let mut state = seed | 1;
+            let img = GrayImage::from_fn(w, h, |_, _| {
+                state ^= state << 13; state ^= state >> 7; state ^= state << 17;
+                image::Luma([(state & 0xff) as u8])
+            });
+            let table = IntegralImage::from_gray(&img);
+            let (x1, y1) = (x0 + dx, y0 + dy);
+            let overlap = |k: u32, lo: f64, hi: f64| {
+                let (a, b) = (f64::from(k) - 0.5, f64::from(k) + 0.5);
+                (hi.min(b) - lo.max(a)).max(0.0)
+            };
+            let mut direct = 0.0;
+            for y in 0..h {
+                for x in 0..w {
+                    direct += f64::from(img.get_pixel(x, y)[0]) * overlap(x, x0, x1) * overlap(y, y0, y1);
+                }
+            }
+            let got = table.box_sum_real(x0, y0, x1, y1);
+            prop_assert!((got - direct).abs() < 1e-6 * (1.0 + direct), "{} vs {}", got, direct);
         }
     }
 
