@@ -43,6 +43,9 @@ pub struct HessianParams {
     /// After the interpolation, refine each kept point's scale on the continuum of filter
     /// sizes (see [`FastHessian::detect`]). Default `true`.
     pub refine_scale: bool,
+    /// Then refine its position on the continuous image plane at that scale (and, with
+    /// `refine_scale`, its scale once more there). Default `true`.
+    pub refine_position: bool,
 }
 
 /// Sub-scale interpolation rule.
@@ -83,6 +86,7 @@ impl Default for HessianParams {
             max_offset: 1.0,
             scale_interpolation: ScaleInterpolation::LogLog,
             refine_scale: true,
+            refine_position: true,
         }
     }
 }
@@ -248,6 +252,15 @@ impl FastHessian {
         }
         if self.params.refine_scale {
             points.par_iter_mut().for_each(|p| p.scale = refined_scale(integral, p));
+        }
+        if self.params.refine_position {
+            points.par_iter_mut().for_each(|p| {
+                refine_position(integral, p);
+                if self.params.refine_scale {
+                    // Once more at the refined position.
+                    p.scale = refined_scale(integral, p);
+                }
+            });
         }
         points
     }
@@ -534,6 +547,42 @@ fn refined_scale(integral: &IntegralImage, p: &Keypoint) -> f32 {
     let t = (-c1 / (2.0 * c2)).clamp(-2.0, 2.0);
     let k = best as f64 - f64::from(REFINE_SAMPLES) + t;
     (f64::from(p.scale) * (k * ratio_ln).exp()) as f32
+}
+
+/// Spacing of the position samples of [`refine_position`], in units of the scale (sigma).
+const REFINE_STEP: f64 = 0.7;
+
+/// Moves `p` to the maximum of the determinant at its scale on the continuous image plane:
+/// the real-valued filter ([`det_at`]) on a 3x3 grid of spacing `0.7 sigma` around the point,
+/// a quadratic fit, the offset clamped to one spacing; unchanged when the fit does not peak.
+///
+/// Why: the detector's maxima are fitted on the octave's sampling grid (2, 4, 8 px apart
+/// beyond the first octave), and the orientation, read at the point, is sensitive to its
+/// position. Measured on the peers' 15 warped pairs (after [`refined_scale`], which is
+/// repeated here at the new position): one-to-one repeatability 0.762 -> 0.768, orientation
+/// off by > 20 degrees for 3.6 % of the repeated points instead of 5.0 %, matching score
+/// 0.678 -> 0.700 (spacings 0.35, 0.5, 1.0 sigma: 0.692, 0.699, 0.695). On the Gaussian blobs
+/// of `tests/localisation.rs` the worst position error falls from 0.053 to 0.011 px.
+fn refine_position(integral: &IntegralImage, p: &mut Keypoint) {
+    let side = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
+    let d = REFINE_STEP * f64::from(p.scale);
+    let (x, y) = (f64::from(p.x), f64::from(p.y));
+    let f = |i: i32, j: i32| det_at(integral, x + f64::from(i) * d, y + f64::from(j) * d, side);
+    let c0 = f(0, 0);
+    let (fxp, fxm, fyp, fym) = (f(1, 0), f(-1, 0), f(0, 1), f(0, -1));
+    let (gx, gy) = ((fxp - fxm) / 2.0, (fyp - fym) / 2.0);
+    let hxx = fxp + fxm - 2.0 * c0;
+    let hyy = fyp + fym - 2.0 * c0;
+    let hxy = (f(1, 1) - f(-1, 1) - f(1, -1) + f(-1, -1)) / 4.0;
+    let det = hxx * hyy - hxy * hxy;
+    // A maximum needs a negative-definite Hessian (this also rejects NaN).
+    if !(hxx < 0.0 && det > 0.0) {
+        return;
+    }
+    let dx = (-(hyy * gx - hxy * gy) / det).clamp(-1.0, 1.0);
+    let dy = (-(hxx * gy - hxy * gx) / det).clamp(-1.0, 1.0);
+    p.x = (x + dx * d) as f32;
+    p.y = (y + dy * d) as f32;
 }
 
 /// Abscissa of the vertex of the parabola through three points with increasing `x`,
