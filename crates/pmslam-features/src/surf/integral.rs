@@ -120,7 +120,7 @@ impl IntegralImage {
     /// The table bilinear between nodes at `(x, y)` from [`IntegralImage::axis_x`] and
     /// [`IntegralImage::axis_y`] (exact for the piecewise-constant image), as the entry at the
     /// node below-left (wrapping `u32`) and the increment over it. Needs a non-empty image.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn at_node(&self, (i, fu): (usize, f64), (j, fv): (usize, f64)) -> (u32, f64) {
         let s = self.stride();
         let k = j * s + i;
@@ -135,7 +135,7 @@ impl IntegralImage {
 
     /// Sum over the box between the node positions `x0 <= x1`, `y0 <= y1` (from
     /// [`IntegralImage::axis_x`] / [`IntegralImage::axis_y`]). Needs a non-empty image.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn box_at_nodes(
         &self,
         x0: (usize, f64),
