@@ -63,8 +63,9 @@ pub struct DescriptorParams {
     /// Read every s x s descriptor cell at its exact real-valued position and size (bilinear
     /// integral image) instead of rounding it to whole pixels as Bay et al. do. Costs about
     /// 4x the descriptor's memory reads (about +25 % detect+describe time on a 512x512
-    /// frame with 1000 points); measured on the peers' 15 pairs it raises the matching score
-    /// from 0.515 to 0.554. Default `true`.
+    /// frame with 1000 points); measured on the peers' 15 pairs it raised the matching score
+    /// from 0.515 to 0.554 with the sliding-window orientation, and from 0.691 to 0.700 with
+    /// the current defaults (237 -> 275 M instructions per frame). Default `true`.
     pub exact_sampling: bool,
     /// How the orientation is found (unless upright). Default
     /// [`OrientationMethod::GradientSum`].
@@ -346,7 +347,8 @@ impl SurfDescriptor {
     /// axis-aligned wavelets at rounded positions and rotate the responses, which is cheaper
     /// but not sub-pixel-covariant (measured on the peers' 15 pairs: matching score 0.46 with
     /// Bay's rounding in both orientation and descriptor, 0.515 with exact orientation only,
-    /// 0.554 with both exact). [`DescriptorParams::exact_sampling`] `= false` rounds the cells.
+    /// 0.554 with both exact, all with the sliding-window orientation and hard sub-region
+    /// bins). [`DescriptorParams::exact_sampling`] `= false` rounds the cells.
     #[must_use]
     pub fn descriptor(&self, integral: &IntegralImage, kp: &Keypoint, angle: f32) -> Descriptor {
         const CELLS: usize = SAMPLES + 1;
