@@ -13,7 +13,7 @@ use crate::features::knn::{KnnParams, TrackPoint};
 use crate::features::saliency::{
     BlobParams, CentroidWeight, ContrastEqualisation, MapNormalisation, SaliencyParams, Threshold,
 };
-use crate::features::surf::{ScaleInterpolation, SurfParams};
+use crate::features::surf::{OrientationMethod, ScaleInterpolation, SurfParams};
 use crate::features::track::TrackerParams;
 use crate::toml_section::{KeyError, Section};
 
@@ -43,8 +43,12 @@ impl Default for FeaturesConfig {
     }
 }
 
-const SURF_KEYS: [&str; 9] = [
+const SURF_KEYS: [&str; 13] = [
     "tracker",
+    "refine_scale",
+    "refine_position",
+    "orientation",
+    "soft_binning",
     "octaves",
     "initial_step",
     "threshold",
@@ -206,12 +210,26 @@ impl FeaturesConfig {
         let current = match h.scale_interpolation {
             ScaleInterpolation::Linear => "linear",
             ScaleInterpolation::LogLog => "loglog",
+            ScaleInterpolation::LogFit => "logfit",
         };
         h.scale_interpolation =
-            match s.choice("scale_interpolation", current, &["loglog", "linear"])? {
+            match s.choice("scale_interpolation", current, &["loglog", "linear", "logfit"])? {
                 "linear" => ScaleInterpolation::Linear,
+                "logfit" => ScaleInterpolation::LogFit,
                 _ => ScaleInterpolation::LogLog,
             };
+        h.refine_scale = s.bool_or("refine_scale", h.refine_scale)?;
+        h.refine_position = s.bool_or("refine_position", h.refine_position)?;
+        let orientation = match p.descriptor.orientation {
+            OrientationMethod::GradientSum => "gradient_sum",
+            OrientationMethod::SlidingWindow => "sliding_window",
+        };
+        p.descriptor.orientation =
+            match s.choice("orientation", orientation, &["gradient_sum", "sliding_window"])? {
+                "sliding_window" => OrientationMethod::SlidingWindow,
+                _ => OrientationMethod::GradientSum,
+            };
+        p.descriptor.soft_binning = s.bool_or("soft_binning", p.descriptor.soft_binning)?;
         p.descriptor.upright = s.bool_or("upright", p.descriptor.upright)?;
         p.descriptor.exact_sampling = s.bool_or("exact_sampling", p.descriptor.exact_sampling)?;
         p.hessian.validate().map_err(|e| at_key(s, &SURF_KEYS, e))?;
@@ -435,6 +453,10 @@ mod tests {
         assert_eq!(c.surf.hessian.threshold, 0.001);
         assert_eq!(c.surf.hessian.max_points, Some(500));
         assert!(c.surf.descriptor.upright);
+        let bay =
+            parse("[surf]\norientation = \"sliding_window\"\nrefine_scale = false\n").unwrap();
+        assert_eq!(bay.surf.descriptor.orientation, OrientationMethod::SlidingWindow);
+        assert!(!bay.surf.hessian.refine_scale && bay.surf.hessian.refine_position);
         assert_eq!(c.surf.hessian.scale_interpolation, ScaleInterpolation::Linear);
         assert_eq!(c.surf_tracker.matcher.ratio, None);
         assert_eq!(c.surf_tracker.matcher.max_distance, Some(0.3));
@@ -467,6 +489,7 @@ mod tests {
         refused("[surf]\noctaves = 9\n", "surf.octaves: must be in 1..=8, found 9");
         refused("[surf]\noctave = 4\n", "surf.octave: unknown key");
         refused("[surf]\nupright = 1\n", "surf.upright: expected true or false");
+        refused("[surf]\norientation = \"up\"\n", "surf.orientation: unknown value `up`");
         refused(
             "[surf]\nscale_interpolation = \"cubic\"\n",
             "surf.scale_interpolation: unknown value `cubic`",
