@@ -5,6 +5,11 @@
 //!   path: the covariance is touched about once per frame).
 //! - `update_x20/1000`: the same 20 measurements as 20 `Ekf::update` calls (the covariance is
 //!   touched once per measurement), for comparison.
+//! - `update_frame_large/2000x300`: the SURF-only replay's regime (issue #7): 2000 landmarks
+//!   (state 4003) and 300 known measurements in one frame, so the rank-600 update and the
+//!   O(n·m²) sequential part dominate. Run it alone with
+//!   `cargo bench -p pmslam-ekf --bench frame -- update_frame_large`; `RAYON_NUM_THREADS=1`
+//!   gives the one-thread time.
 //! - `copy_covariance/1000`: copying one 2003×2003 f64 buffer (32 MB) into another, the
 //!   bandwidth yardstick: one "touch" (read + write) of the covariance.
 //!
@@ -25,11 +30,18 @@ use std::time::Duration;
 
 const MEASUREMENTS_PER_FRAME: usize = 20;
 const MAP_SIZES: [usize; 3] = [50, 200, 1000];
+/// Landmarks and measurements per frame of the large case (the SURF-only replay's regime).
+const LARGE: (usize, usize) = (2000, 300);
 const R: [[f64; 2]; 2] = [[0.004, 0.0005], [0.0005, 0.002]];
 
 /// A filter with `landmarks` landmarks, built the way a traverse builds it (augment after
 /// predicts), and a frame of 20 measurements spread over the state.
 fn setup(landmarks: usize) -> (Ekf, Vec<Measurement>) {
+    setup_with(landmarks, MEASUREMENTS_PER_FRAME)
+}
+
+/// [`setup`] with `per_frame` measurements (at most one per landmark).
+fn setup_with(landmarks: usize, per_frame: usize) -> (Ekf, Vec<Measurement>) {
     let mut rng = Pcg64::seed_from_u64(landmarks as u64);
     let config = EkfConfig { gate_nis: None, ..EkfConfig::default() };
     let mut ekf = Ekf::new(
@@ -50,8 +62,8 @@ fn setup(landmarks: usize) -> (Ekf, Vec<Measurement>) {
         ekf.augment(&m).unwrap_or_else(|e| panic!("{e}"));
     }
     let pose = ekf.world_from_rover();
-    let step = landmarks / MEASUREMENTS_PER_FRAME;
-    let frame = (0..MEASUREMENTS_PER_FRAME)
+    let step = landmarks / per_frame;
+    let frame = (0..per_frame)
         .map(|k| {
             let id = (k * step) as u64;
             let l = ekf.p_landmark_in_world(id).unwrap_or_else(|| panic!("landmark {id}"));
@@ -101,6 +113,26 @@ fn frame(c: &mut Criterion) {
     });
     group.finish();
 
+    let mut group = c.benchmark_group("update_frame_large");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(10));
+    let (landmarks, per_frame) = LARGE;
+    let (mut ekf, measurements) = setup_with(landmarks, per_frame);
+    group.bench_with_input(
+        BenchmarkId::from_parameter(format!("{landmarks}x{per_frame}")),
+        &measurements,
+        |b, ms| {
+            b.iter(|| {
+                let report = ekf.update_frame(black_box(ms)).unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!(report.accepted, per_frame);
+                report.nis_sum
+            })
+        },
+    );
+    group.finish();
+
     let n = 3 + 2 * 1000;
     let source = vec![1.0f64; n * n];
     let mut destination = vec![0.0f64; n * n];
@@ -140,6 +172,7 @@ fn summary() {
     else {
         return;
     };
+    summary_large(&dir);
     let points: Vec<(f64, f64)> = MAP_SIZES
         .iter()
         .filter_map(|&l| Some(((3 + 2 * l) as f64, median_ns(&dir, &format!("update_frame/{l}"))?)))
@@ -182,6 +215,24 @@ fn summary() {
             );
         }
     }
+}
+
+/// The large case's time and its flop rate (2·m·n² for the rank-2m update plus 4·n·m² for the
+/// sequential part).
+fn summary_large(dir: &std::path::Path) {
+    let (landmarks, per_frame) = LARGE;
+    let Some(t) = median_ns(dir, &format!("update_frame_large/{landmarks}x{per_frame}")) else {
+        return;
+    };
+    let (n, m) = ((3 + 2 * landmarks) as f64, per_frame as f64);
+    let flops = 2.0 * m * n * n + 4.0 * n * m * m;
+    println!(
+        "large frame ({landmarks} landmarks, {per_frame} measurements): {:.1} ms, {:.1} GFLOP/s \
+         ({:.2} GFLOP)",
+        t * 1e-6,
+        flops / t,
+        flops * 1e-9
+    );
 }
 
 fn main() {

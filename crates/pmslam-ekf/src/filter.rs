@@ -4,6 +4,7 @@ use crate::EkfError;
 use crate::config::EkfConfig;
 use crate::lowrank;
 use crate::model::{self, Odometry, Pose2, wrap_angle};
+use crate::rows;
 use nalgebra::{DMatrix, DMatrixView, Matrix2, Matrix3, Vector2};
 use std::collections::HashMap;
 
@@ -201,7 +202,9 @@ fn check_odometry(odometry: Odometry) -> Result<(), EkfError> {
 /// (amortised); [`Ekf::update_frame`] with m known measurements O(n·m²) for the small
 /// algebra plus one read and write of the covariance with a rank-2m update (≈ 2·m·n² flops,
 /// see the crate docs); [`Ekf::update`] one such pass with rank 2; [`Ekf::prune`] O(n²) when
-/// it removes something.
+/// it removes something. The O(n·m²) and O(m·n²) parts of the updates run on rayon's pool (the
+/// global one, or the one the call is `install`ed in) for states of 256 entries and more; the
+/// results are bit-identical for any number of threads.
 #[derive(Clone)]
 pub struct Ekf {
     config: EkfConfig,
@@ -213,8 +216,9 @@ pub struct Ekf {
     last_seen: Vec<u64>,
     frame: u64,
     rejected_total: u64,
-    /// Reused across updates (sized on demand, never read before written): the W factors of
-    /// a frame, column-major n × 2m; the two columns of M; the transpose of W.
+    /// Reused across updates (sized on demand, never read before written): the local rows of
+    /// W and the coefficients of the sequential pass, and the W factors of a frame (row-major
+    /// n × 2m).
     scratch: Scratch,
 }
 
@@ -236,9 +240,9 @@ impl std::fmt::Debug for Ekf {
 /// Per-update work buffers, kept so that frames do not allocate (and page-fault) afresh.
 #[derive(Debug, Clone, Default)]
 struct Scratch {
-    w: Vec<f64>,
-    m: Vec<f64>,
-    w_t: Vec<f64>,
+    wr: Vec<f64>,
+    c: Vec<f64>,
+    w_rows: Vec<f64>,
 }
 
 impl Ekf {
@@ -715,7 +719,11 @@ impl Ekf {
     /// update deferred to one pass at the end. Returns `(nis, accepted)` per measurement.
     ///
     /// The algebra (the Joseph form as `P + σ W Wᵀ`, and the deferred per-frame application)
-    /// is derived in the crate docs, section "The covariance update".
+    /// is derived in the crate docs, section "The covariance update". Two passes: the
+    /// sequential one over the measurements needs only the rows of W at the pose and at the
+    /// landmarks still to be measured (gating, NIS, gains, and the coefficients `H_u W_q`); the
+    /// row pass ([`rows::solve`]) then computes every row of W and of the mean update, in
+    /// parallel, and [`lowrank::add_symmetric_rank_k`] applies `σ W Wᵀ`.
     fn update_sequential(
         &mut self,
         known: &[(usize, CheckedMeasurement)],
@@ -728,55 +736,57 @@ impl Ekf {
         let sign = joseph_coefficient.signum();
         let w_scale = joseph_coefficient.abs().sqrt();
         let mut scratch = std::mem::take(&mut self.scratch);
-        scratch.w.resize(LANDMARK_DIM * known.len() * n, 0.0);
-        scratch.m.resize(LANDMARK_DIM * n, 0.0);
-        let (w_cols, m) = (&mut scratch.w, &mut scratch.m);
-        let mut mean = self.mean.clone();
+        // The sequential pass works on the "local" rows: 0..3 the pose, 3 + 2k + t landmark k
+        // of `known`. `wr` holds their rows of W (row-major, stride `ldc`), `c` the coefficients
+        // (column-major, leading dimension `ldc`: column 2u + r, entry 2q + t is C_qu[t, r]).
+        let ldc = LANDMARK_DIM * known.len();
+        let local_rows = POSE_DIM + ldc;
+        scratch.wr.resize(local_rows * ldc, 0.0);
+        scratch.c.resize(ldc * ldc, 0.0);
+        let (wr, c) = (&mut scratch.wr, &mut scratch.c);
+        let state_row = |local: usize| match local.checked_sub(POSE_DIM) {
+            None => local,
+            Some(l) => POSE_DIM + LANDMARK_DIM * known[l / 2].0 + l % 2,
+        };
+        let mut xr: Vec<f64> = (0..local_rows).map(|l| self.mean[state_row(l)]).collect();
+        let mut accepted: Vec<rows::Accepted> = Vec::with_capacity(known.len());
         let mut results = Vec::with_capacity(known.len());
-        let mut used = 0usize;
         let p0 = self.cov.as_slice();
-        for (slot, measurement) in known {
+        for (k, (slot, measurement)) in known.iter().enumerate() {
             let a = POSE_DIM + LANDMARK_DIM * slot;
-            let pose = Pose2::new(mean[0], mean[1], mean[2]);
-            let landmark = Vector2::new(mean[a], mean[a + 1]);
+            let used = accepted.len();
+            let la = POSE_DIM + LANDMARK_DIM * k;
+            let pose = Pose2::new(xr[0], xr[1], xr[2]);
+            let landmark = Vector2::new(xr[la], xr[la + 1]);
             let z_hat = model::observe(pose, landmark);
             let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
             let columns = [0, 1, 2, a, a + 1];
+            let locals = [0, 1, 2, la, la + 1];
             let h = [
                 [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
                 [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
             ];
-            let (m0, m1) = m.split_at_mut(n);
-            // M = P₀ Hᵀ from the 5 relevant columns of P₀.
-            {
-                let [c0, c1, c2, c3, c4] = columns.map(|k| &p0[k * ld..k * ld + n]);
-                let [h0, h1] = h;
-                // Zipped slices of equal length: no bounds checks, vectorisable.
-                let rows = c0.iter().zip(c1).zip(c2).zip(c3).zip(c4);
-                for ((o0, o1), p) in m0.iter_mut().zip(m1.iter_mut()).zip(rows) {
-                    let ((((&p0i, &p1i), &p2i), &p3i), &p4i) = p;
-                    *o0 = h0[0] * p0i + h0[1] * p1i + h0[2] * p2i + h0[3] * p3i + h0[4] * p4i;
-                    *o1 = h1[0] * p0i + h1[1] * p1i + h1[2] * p2i + h1[3] * p3i + h1[4] * p4i;
-                }
+            // This measurement's coefficients C_qu = σ (H W_q)ᵀ into columns 2·used, 2·used + 1
+            // (kept only if it is accepted).
+            let (c0, c1) = c[2 * used * ldc..(2 * used + 2) * ldc].split_at_mut(ldc);
+            for (qt, (e0, e1)) in c0[..2 * used].iter_mut().zip(&mut c1[..2 * used]).enumerate() {
+                let [e_0, e_1] = h
+                    .map(|hr| (0..5).map(|k| hr[k] * wr[locals[k] * ldc + qt]).sum::<f64>() * sign);
+                (*e0, *e1) = (e_0, e_1);
             }
-            // This frame's earlier updates: M += σ Σ_q W_q (H W_q)ᵀ.
-            for q in 0..used {
-                let (wq0, wq1) = w_cols[2 * q * n..(2 * q + 2) * n].split_at(n);
-                // e[r][t] = (H W_q)[r, t]
-                let e = [0, 1].map(|r| {
-                    [wq0, wq1]
-                        .map(|wt| (0..5).map(|k| h[r][k] * wt[columns[k]]).sum::<f64>() * sign)
-                });
-                let [[e00, e01], [e10, e11]] = e;
-                for (((o0, o1), &x0), &x1) in m0.iter_mut().zip(m1.iter_mut()).zip(wq0).zip(wq1) {
-                    *o0 += x0 * e00 + x1 * e01;
-                    *o1 += x0 * e10 + x1 * e11;
-                }
-            }
+            let (c0, c1) = (&c0[..2 * used], &c1[..2 * used]);
+            // M = P_j Hᵀ at a local row: P₀ Hᵀ plus this frame's earlier updates Σ_q W_q C_qu.
+            let m_at = |l: usize, w_row: &[f64]| -> [f64; 2] {
+                let row = state_row(l);
+                let g = h.map(|hr| (0..5).map(|k| hr[k] * p0[columns[k] * ld + row]).sum::<f64>());
+                let (d0, d1) = dot2(w_row, c0, c1);
+                [g[0] + d0, g[1] + d1]
+            };
+            let m5 = locals.map(|l| m_at(l, &wr[l * ldc..l * ldc + 2 * used]));
             let mut s = measurement.r;
             for (r, hr) in h.iter().enumerate() {
-                for (t, mt) in [&*m0, &*m1].iter().enumerate() {
-                    s[(r, t)] += (0..5).map(|k| hr[k] * mt[columns[k]]).sum::<f64>();
+                for t in 0..2 {
+                    s[(r, t)] += (0..5).map(|k| hr[k] * m5[k][t]).sum::<f64>();
                 }
             }
             let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
@@ -787,9 +797,9 @@ impl Ekf {
             let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
             let innovation = measurement.z - z_hat;
             let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
-            let accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
-            results.push((nis, accepted));
-            if !accepted {
+            let is_accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
+            results.push((nis, is_accepted));
+            if !is_accepted {
                 continue;
             }
             // x ← x + K ν with K = M G, G = s S⁻¹.
@@ -798,34 +808,71 @@ impl Ekf {
             let l00 = s[(0, 0)].sqrt();
             let l10 = off / l00;
             let l11 = (det / s[(0, 0)]).sqrt();
-            let (w0, w1) = w_cols[2 * used * n..(2 * used + 2) * n].split_at_mut(n);
-            let (inv_l00, inv_l11) = (1.0 / l00, 1.0 / l11);
-            for ((((x, o0), o1), &mi0), &mi1) in
-                mean.iter_mut().zip(w0.iter_mut()).zip(w1.iter_mut()).zip(&*m0).zip(&*m1)
-            {
-                *x += mi0 * g_nu.x + mi1 * g_nu.y;
-                let first = mi0 * inv_l00;
-                *o0 = w_scale * first;
-                *o1 = w_scale * ((mi1 - first * l10) * inv_l11);
+            let this = rows::Accepted {
+                columns,
+                h,
+                inv_l00: 1.0 / l00,
+                l10,
+                inv_l11: 1.0 / l11,
+                g_nu: [g_nu.x, g_nu.y],
+            };
+            // The rows still needed: the pose and the landmarks measured later in the frame.
+            let mut update_row = |l: usize, m: [f64; 2], wr: &mut [f64]| {
+                let first = m[0] * this.inv_l00;
+                wr[l * ldc + 2 * used] = w_scale * first;
+                wr[l * ldc + 2 * used + 1] = w_scale * ((m[1] - first * l10) * this.inv_l11);
+                xr[l] += m[0] * this.g_nu[0] + m[1] * this.g_nu[1];
+            };
+            for (l, &m) in m5.iter().enumerate().take(POSE_DIM) {
+                update_row(l, m, wr);
             }
-            mean[2] = wrap_angle(mean[2]);
-            used += 1;
+            for l in la + LANDMARK_DIM..local_rows {
+                let m = m_at(l, &wr[l * ldc..l * ldc + 2 * used]);
+                update_row(l, m, wr);
+            }
+            xr[2] = wrap_angle(xr[2]);
+            accepted.push(this);
         }
-        if used > 0 && sign != 0.0 {
-            let r = LANDMARK_DIM * used;
-            lowrank::add_symmetric_rank_k(
-                &mut self.cov,
-                n,
-                &scratch.w[..r * n],
-                r,
-                sign,
-                &mut scratch.w_t,
+        if !accepted.is_empty() {
+            let r = LANDMARK_DIM * accepted.len();
+            scratch.w_rows.resize(r * n, 0.0);
+            let coefficients = rows::Coefficients { c: &scratch.c, ldc };
+            rows::solve(
+                p0,
+                ld,
+                &accepted,
+                coefficients,
+                w_scale,
+                &mut self.mean,
+                &mut scratch.w_rows[..r * n],
             );
+            self.mean[2] = wrap_angle(self.mean[2]);
+            if sign != 0.0 {
+                lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_rows[..r * n], r, sign);
+            }
         }
         self.scratch = scratch;
-        self.mean = mean;
         Ok(results)
     }
+}
+
+/// `(w · c0, w · c1)` over equal lengths, with four partial sums per product in a fixed order.
+fn dot2(w: &[f64], c0: &[f64], c1: &[f64]) -> (f64, f64) {
+    let (mut a, mut b) = ([0.0f64; 4], [0.0f64; 4]);
+    let lanes = w.chunks_exact(4).zip(c0.chunks_exact(4)).zip(c1.chunks_exact(4));
+    for ((x, y0), y1) in lanes {
+        for l in 0..4 {
+            a[l] += x[l] * y0[l];
+            b[l] += x[l] * y1[l];
+        }
+    }
+    let tail = w.len() / 4 * 4;
+    let (mut ta, mut tb) = (0.0, 0.0);
+    for ((&x, &y0), &y1) in w[tail..].iter().zip(&c0[tail..]).zip(&c1[tail..]) {
+        ta += x * y0;
+        tb += x * y1;
+    }
+    (((a[0] + a[1]) + (a[2] + a[3])) + ta, ((b[0] + b[1]) + (b[2] + b[3])) + tb)
 }
 
 fn status_of(accepted: bool) -> MeasurementStatus {

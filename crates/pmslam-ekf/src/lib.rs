@@ -66,12 +66,26 @@
 //!
 //! Within a frame, the rank-2 terms are not applied one at a time: after j updates
 //! `P_j = P₀ + σ Σ W_q W_qᵀ`, so the next `M = P_j Hᵀ = P₀ Hᵀ + σ Σ W_q (H W_q)ᵀ` costs O(n·j),
-//! and the whole sum is added to P₀ once, at the end of the frame, as one rank-2m product
-//! (cache-blocked, SIMD, upper tiles computed and copied transposed below the diagonal, so P
-//! stays exactly symmetric). The result equals m sequential Joseph updates, each linearised at
-//! the state updated by the measurements before it (checked against a dense textbook
-//! implementation in `tests/dense_reference.rs`), but P is read and written once per frame
-//! rather than once per measurement: O(n²) per frame plus ≈ 2·m·n² flops.
+//! and the whole sum is added to P₀ once, at the end of the frame, as one rank-2m product, so P
+//! is read and written once per frame rather than once per measurement. The result equals m
+//! sequential Joseph updates, each linearised at the state updated by the measurements before
+//! it (checked against a dense textbook implementation in `tests/dense_reference.rs`).
+//!
+//! The work is done in three passes, the last two spread over rayon's pool:
+//!
+//! 1. Sequentially over the measurements, but only on the rows of M and W that the gating and
+//!    the gains need: the pose rows and the rows of the landmarks measured later in the frame
+//!    (O(m³) for m measurements, independent of n). This fixes every H, S, gain and the 2×2
+//!    coefficients `σ H_u W_q` of the recurrence.
+//! 2. Every row of W and of the mean update, in independent chunks of rows: O(n·m²) flops, most
+//!    of them as matrix multiplies (blocks of measurements).
+//! 3. `P += σ W Wᵀ`: the lower triangle by recursive blocking (off-diagonal blocks as large
+//!    matrix multiplies, the two halves in parallel), then copied onto the upper triangle, so P
+//!    stays exactly symmetric: ≈ 2·m·n² flops.
+//!
+//! The pieces of work depend only on n and m, and each is computed by the same sequential code
+//! whichever thread runs it: the results are bit-identical for any number of threads
+//! (`tests/determinism.rs`).
 //!
 //! # Consistency, and what the gate does to it
 //!
@@ -99,8 +113,10 @@
 //! - `tests/dense_reference.rs`: predict, update and augment against dense n×n textbook
 //!   formulas; `model` unit tests: every Jacobian against finite differences.
 //! - `tests/bad_input.rs`: every bad input is an error and leaves the state bit-identical.
+//! - `tests/determinism.rs`: bit-identical results for 1, 2 and 3 threads and across reruns.
 //! - `benches/frame.rs`: one frame of 20 measurements at 50, 200 and 1000 landmarks, the fitted
-//!   exponent, and the comparison with the memory bandwidth.
+//!   exponent, and the comparison with the memory bandwidth; one frame of 300 measurements at
+//!   2000 landmarks (the SURF-only replay's regime).
 //!
 //! Start from [`Ekf`] and [`EkfConfig`]; the models and their Jacobians are in [`model`], the
 //! chi-square functions for gates and consistency bounds in [`stats`].
@@ -111,6 +127,7 @@ mod error;
 mod filter;
 mod lowrank;
 pub mod model;
+mod rows;
 pub mod stats;
 
 pub use config::{EkfConfig, GATE_CHI2_95_2DOF, OdometryNoise, PrunePolicy};

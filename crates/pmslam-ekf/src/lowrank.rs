@@ -1,118 +1,196 @@
 //! The one O(n²) kernel of the update: `P ← P + σ W Wᵀ` for an n×r factor W (r = 2 per
-//! accepted measurement), σ = ±1, over the whole active block, keeping `P` exactly symmetric.
+//! accepted measurement), σ = ±1, over the whole active block, keeping `P` exactly symmetric,
+//! spread over rayon's pool.
 //!
-//! Exact symmetry comes from two facts. (1) Element (i, j) is `P_ij + σ Σ_k W_ik W_jk` and
-//! element (j, i) is `P_ji + σ Σ_k W_jk W_ik`: the products are equal (multiplication commutes,
-//! also inside a fused multiply-add), so any kernel that accumulates over k in the same order for
-//! every element gives bit-identical results for the two when `P_ij = P_ji`; that is how the
-//! diagonal tiles and the small-rank loop are computed. (2) Off-diagonal tiles are computed once,
-//! above the diagonal, and copied transposed below it while they are still in cache. Tests assert
+//! Exact symmetry: for a large rank the lower triangle (with the diagonal tiles) is computed,
+//! in column slabs of [`TILE`] columns, by one matrix multiply per slab, and the upper triangle
+//! is then copied from it (a second pass, also in column slabs). For a small rank every entry
+//! is computed by the streaming loop, and element (i, j) is `P_ij + σ Σ_k W_ik W_jk` while
+//! (j, i) is `P_ji + σ Σ_k W_jk W_ik`: the products are equal (multiplication commutes) and are
+//! summed in the same k order, so the two are bit-identical when `P_ij = P_ji`. Tests assert
 //! exact symmetry, including at the benchmark's size.
 //!
-//! Cost: the update is bound by memory traffic (P is read and written once) and by r·n² flops;
-//! computing only the upper tiles halves the flops, and the transposed copy comes from L2.
+//! Determinism: the work is cut into pieces (column slabs, column chunks) whose bounds depend on
+//! `n` and `r` only, and every piece is computed by the same sequential code whichever thread
+//! runs it, so the result is bit-identical for any number of threads.
+//!
+//! Cost: r·n² flops (only the lower triangle is multiplied) plus one read and write of P for
+//! the multiply and one for the mirror copy.
 
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut};
+use rayon::prelude::*;
 
-/// Side of the square tiles handed to the matrix multiply: a 256×256 f64 tile (512 KiB) stays
-/// in the 2 MiB L2 between its update and its transposed copy, and is large enough for
-/// `matrixmultiply`'s packing to pay off.
+/// Columns per slab of the multiply and of the mirror copy: the unit of parallel work. A slab's
+/// right factor (r × 256) is packed once for the whole slab.
 const TILE: usize = 256;
+/// Rows per block of the mirror copy: the source columns it reads (64 cache lines) stay in L1
+/// while the destination columns of the slab are written.
+const COPY_ROWS: usize = 64;
 /// Ranks up to this use the streaming loop (nalgebra's gemm only switches to `matrixmultiply`
 /// above 5 columns, and its fallback is slower than one fused pass).
 const STREAMING_MAX_RANK: usize = 4;
+/// Columns per parallel chunk of the streaming loop.
+const STREAMING_COLUMNS: usize = 64;
+/// Smaller states run on the calling thread (the pieces are the same, so are the bits).
+const PARALLEL_MIN_N: usize = 256;
 
-/// `cov[..n, ..n] += sign · w wᵀ` with `w` the n×r column-major factor. `cov` is the
-/// capacity buffer (its leading dimension may exceed `n`); `w_t` is a reusable buffer.
+/// `cov[..n, ..n] += sign · w wᵀ` with `w` the n×r factor given as `w_rows`, its rows one after
+/// the other (i.e. `w_rows[i * r + k] = w[i, k]`, the r×n column-major transpose). `cov` is the
+/// capacity buffer (its leading dimension may exceed `n`).
 pub(crate) fn add_symmetric_rank_k(
     cov: &mut DMatrix<f64>,
     n: usize,
-    w: &[f64],
+    w_rows: &[f64],
     r: usize,
     sign: f64,
-    w_t: &mut Vec<f64>,
 ) {
-    if n == 0 || r == 0 || w.len() != n * r {
+    if n == 0 || r == 0 || w_rows.len() != n * r {
         return;
     }
-    let w = DMatrixView::from_slice(w, n, r);
+    let ld = cov.nrows();
+    let data = &mut cov.as_mut_slice()[..ld * n];
     if r <= STREAMING_MAX_RANK {
-        streaming(cov, n, &w, sign);
+        streaming(data, ld, n, w_rows, r, sign);
         return;
     }
-    // r×n copy of w so the right factor is a plain matrix (an n×2-per-measurement buffer,
-    // never n×n).
-    w_t.resize(r * n, 0.0);
-    let mut w_t = DMatrixViewMut::from_slice(w_t, r, n);
-    w.transpose_to(&mut w_t);
-    let mut jb = 0;
-    while jb < n {
-        let wj = TILE.min(n - jb);
+    lower_blocks(data, ld, (0, n), w_rows, r, sign, n >= PARALLEL_MIN_N);
+    mirror_lower_to_upper(data, ld, n);
+}
+
+/// The lower triangle and the diagonal blocks of columns `c0..c1` (rows `c0..c1`; the rows
+/// below belong to the caller's off-diagonal block), recursively: split the columns at h, add
+/// the off-diagonal block `P[h..c1, c0..h] += σ W[h..c1, :] W[c0..h, :]ᵀ` as one multiply and
+/// recurse into both diagonal blocks, the two halves in parallel. Large multiplies re-read the
+/// left factor once per 1024 columns (matrixmultiply's panel) instead of once per tile, and
+/// only the leaves (at most [`TILE`] wide) compute their upper triangle in vain. `columns` holds
+/// the columns `c0..c1` of the covariance buffer (leading dimension `ld`). The splits depend on
+/// the sizes only, so the bits do not depend on the number of threads.
+#[allow(clippy::too_many_arguments)]
+fn lower_blocks(
+    columns: &mut [f64],
+    ld: usize,
+    (c0, c1): (usize, usize),
+    w_rows: &[f64],
+    r: usize,
+    sign: f64,
+    parallel: bool,
+) {
+    let size = c1 - c0;
+    if size <= TILE {
+        multiply(columns, ld, (c0, c0), (size, size), w_rows, r, sign);
+        return;
+    }
+    // The left half carries the off-diagonal block: h − c0 ≈ (1 − 1/√2)·size balances
+    // h·(size − h) + h²/2 against (size − h)²/2. Rounded to the kernel's 8 rows.
+    let h = c0 + ((size as f64 * (1.0 - std::f64::consts::FRAC_1_SQRT_2)) as usize).max(8) / 8 * 8;
+    let (left, right) = columns.split_at_mut((h - c0) * ld);
+    let mut left_job = move || {
+        multiply(left, ld, (h, c0), (c1 - h, h - c0), w_rows, r, sign);
+        lower_blocks(left, ld, (c0, h), w_rows, r, sign, parallel);
+    };
+    let mut right_job = move || lower_blocks(right, ld, (h, c1), w_rows, r, sign, parallel);
+    if parallel {
+        rayon::join(left_job, right_job);
+    } else {
+        left_job();
+        right_job();
+    }
+}
+
+/// `P[row.., col..][..rows, ..cols] += σ W[row.., :] W[col.., :]ᵀ`, where `columns` starts at
+/// column `col` of the buffer.
+fn multiply(
+    columns: &mut [f64],
+    ld: usize,
+    (row, col): (usize, usize),
+    (rows, cols): (usize, usize),
+    w_rows: &[f64],
+    r: usize,
+    sign: f64,
+) {
+    let mut y = DMatrixViewMut::from_slice_with_strides_mut(&mut columns[row..], rows, cols, 1, ld);
+    let a = DMatrixView::from_slice_with_strides(&w_rows[row * r..], rows, r, r, 1);
+    let b = DMatrixView::from_slice(&w_rows[col * r..(col + cols) * r], r, cols);
+    y.gemm(sign, &a, &b, 1.0);
+}
+
+/// Copies the strict lower triangle onto the strict upper one (`P_ij ← P_ji`, i < j). Each
+/// column is split at its diagonal: the upper parts are written (slab by slab in parallel), the
+/// lower parts only read.
+fn mirror_lower_to_upper(data: &mut [f64], ld: usize, n: usize) {
+    let (mut uppers, lowers): (Vec<&mut [f64]>, Vec<&[f64]>) = data
+        .chunks_mut(ld)
+        .enumerate()
+        .map(|(j, column)| {
+            let (upper, lower) = column[..n].split_at_mut(j);
+            (upper, &*lower)
+        })
+        .unzip();
+    // lowers[i][d] = P[i + d, i]; uppers[j][i] = P[i, j] for i < j.
+    let lowers = &lowers;
+    let slab = |(t, columns): (usize, &mut [&mut [f64]])| {
+        let j0 = t * TILE;
+        let j_end = j0 + columns.len();
         let mut ib = 0;
-        while ib <= jb {
-            let wi = TILE.min(n - ib);
-            cov.view_mut((ib, jb), (wi, wj)).gemm(sign, &w.rows(ib, wi), &w_t.columns(jb, wj), 1.0);
-            if ib != jb {
-                copy_transposed(cov, (ib, jb), (wi, wj));
+        while ib < j_end {
+            let ie = (ib + COPY_ROWS).min(j_end);
+            for (dj, upper) in columns.iter_mut().enumerate() {
+                let j = j0 + dj;
+                let end = ie.min(j);
+                if ib >= end {
+                    continue;
+                }
+                for (i, dst) in (ib..end).zip(&mut upper[ib..end]) {
+                    *dst = lowers[i][j - i];
+                }
             }
-            ib += wi;
+            ib = ie;
         }
-        jb += wj;
+    };
+    if n < PARALLEL_MIN_N {
+        uppers.chunks_mut(TILE).enumerate().for_each(slab);
+    } else {
+        uppers.par_chunks_mut(TILE).enumerate().for_each(slab);
     }
 }
 
 /// One pass over all n² entries for a small rank: column j gets `σ Σ_k w[:, k] w[j, k]`, summed
-/// over k in the same order for every entry.
-fn streaming(cov: &mut DMatrix<f64>, n: usize, w: &DMatrixView<'_, f64>, sign: f64) {
-    let ld = cov.nrows();
-    let r = w.ncols();
-    let columns: Vec<&[f64]> = (0..r).map(|k| w.column(k).data.into_slice()).collect();
-    let data = cov.as_mut_slice();
-    for j in 0..n {
-        let column = &mut data[j * ld..j * ld + n];
-        match r {
-            1 => {
-                let a = sign * columns[0][j];
-                for (c, &w0) in column.iter_mut().zip(columns[0]) {
-                    *c += w0 * a;
-                }
-            }
-            2 => {
-                let (w0, w1) = (columns[0], columns[1]);
-                let (a0, a1) = (w0[j], w1[j]);
-                for ((c, &x0), &x1) in column.iter_mut().zip(w0).zip(w1) {
-                    // Same expression for (i, j) and (j, i): products commute, sum in k order.
-                    *c += sign * (x0 * a0 + x1 * a1);
-                }
-            }
-            _ => {
-                for (i, c) in column.iter_mut().enumerate() {
-                    let mut sum = 0.0;
-                    for wk in &columns {
-                        sum += wk[i] * wk[j];
+/// over k in the same order for every entry; columns in parallel chunks.
+fn streaming(data: &mut [f64], ld: usize, n: usize, w_rows: &[f64], r: usize, sign: f64) {
+    let chunk = |(c, columns): (usize, &mut [f64])| {
+        for (dj, column) in columns.chunks_mut(ld).enumerate() {
+            let j = c * STREAMING_COLUMNS + dj;
+            let column = &mut column[..n];
+            let wj = &w_rows[j * r..(j + 1) * r];
+            match r {
+                1 => {
+                    let a0 = wj[0];
+                    for (c, &x0) in column.iter_mut().zip(w_rows) {
+                        *c += sign * (x0 * a0);
                     }
-                    *c += sign * sum;
+                }
+                2 => {
+                    let (a0, a1) = (wj[0], wj[1]);
+                    for (c, wi) in column.iter_mut().zip(w_rows.chunks_exact(2)) {
+                        // Same expression for (i, j) and (j, i): products commute, sum in k order.
+                        *c += sign * (wi[0] * a0 + wi[1] * a1);
+                    }
+                }
+                _ => {
+                    for (c, wi) in column.iter_mut().zip(w_rows.chunks_exact(r)) {
+                        let mut sum = wi[0] * wj[0];
+                        for k in 1..r {
+                            sum += wi[k] * wj[k];
+                        }
+                        *c += sign * sum;
+                    }
                 }
             }
         }
-    }
-}
-
-/// Writes the transpose of the block at `(row, col)` of size `(rows, cols)` (above the
-/// diagonal) to the mirrored block at `(col, row)`: each destination column is one contiguous
-/// run of `cols` values, read across `cols` source columns whose cache lines are reused by the
-/// next 7 destination columns (the source tile is in L2, its `cols` active lines in L1).
-fn copy_transposed(
-    cov: &mut DMatrix<f64>,
-    (row, col): (usize, usize),
-    (rows, cols): (usize, usize),
-) {
-    let ld = cov.nrows();
-    let data = cov.as_mut_slice();
-    for x in 0..rows {
-        let dst_start = col + (row + x) * ld;
-        for y in 0..cols {
-            data[dst_start + y] = data[(row + x) + (col + y) * ld];
-        }
+    };
+    if n < PARALLEL_MIN_N {
+        data.chunks_mut(ld * STREAMING_COLUMNS).enumerate().for_each(chunk);
+    } else {
+        data.par_chunks_mut(ld * STREAMING_COLUMNS).enumerate().for_each(chunk);
     }
 }

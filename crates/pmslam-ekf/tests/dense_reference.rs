@@ -134,7 +134,9 @@ fn measurements_for(rng: &mut Pcg64, case: &Case, slots: &[usize]) -> Vec<Measur
 fn frame_update_matches_dense_joseph_reference() {
     let mut rng = Pcg64::seed_from_u64(0xD15E);
     // Sizes on both sides of the 6-column threshold where the multiply switches to
-    // matrixmultiply, and one frame larger than a gemm block (256) in the state.
+    // matrixmultiply, one frame larger than a gemm block (256) in the state, and frames with
+    // several row chunks (128 rows), column slabs (256) and measurement blocks (16), a partial
+    // last one included, so that the parallel paths run.
     for (trial, (landmarks, measured, scale)) in [
         (1, 1, 1.0),
         (4, 2, 1.0),
@@ -144,6 +146,8 @@ fn frame_update_matches_dense_joseph_reference() {
         (30, 9, 0.3),
         (140, 20, 1.0),
         (140, 20, 1.7),
+        (200, 40, 1.0),
+        (200, 37, 0.5),
     ]
     .into_iter()
     .enumerate()
