@@ -632,11 +632,25 @@ impl Ekf {
                 a..a + LANDMARK_DIM
             }))
             .collect();
-        // In-place forward compaction: every source (old index) is at or after its destination
-        // in column-major order, and later sources lie after earlier destinations.
+        // In-place forward compaction, column by column, each column as runs of consecutive
+        // kept rows: every source (old index) is at or after its destination in column-major
+        // order, and later sources lie after earlier destinations, so `copy_within` (a memmove)
+        // never overwrites a source still to be read.
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new(); // (old row, new row, length)
+        for (new_i, &old_i) in keep_entries.iter().enumerate() {
+            match runs.last_mut() {
+                Some((old, new, len)) if *old + *len == old_i && *new + *len == new_i => *len += 1,
+                _ => runs.push((old_i, new_i, 1)),
+            }
+        }
+        let ld = self.cov.nrows();
+        let data = self.cov.as_mut_slice();
         for (new_j, &old_j) in keep_entries.iter().enumerate() {
-            for (new_i, &old_i) in keep_entries.iter().enumerate() {
-                self.cov[(new_i, new_j)] = self.cov[(old_i, old_j)];
+            for &(old_i, new_i, len) in &runs {
+                let (src, dst) = (old_j * ld + old_i, new_j * ld + new_i);
+                if src != dst {
+                    data.copy_within(src..src + len, dst);
+                }
             }
         }
         for (new_i, &old_i) in keep_entries.iter().enumerate() {
