@@ -23,6 +23,8 @@ use rayon::prelude::*;
 /// Columns per slab of the multiply and of the mirror copy: the unit of parallel work. A slab's
 /// right factor (r × 256) is packed once for the whole slab.
 const TILE: usize = 256;
+/// Columns per piece of an off-diagonal block of the recursion.
+const OFF_DIAGONAL_COLUMNS: usize = 512;
 /// Rows per block of the mirror copy: the source columns it reads (64 cache lines) stay in L1
 /// while the destination columns of the slab are written.
 const COPY_ROWS: usize = 64;
@@ -59,7 +61,7 @@ pub(crate) fn add_symmetric_rank_k(
 
 /// The lower triangle and the diagonal blocks of columns `c0..c1` (rows `c0..c1`; the rows
 /// below belong to the caller's off-diagonal block), recursively: split the columns at h, add
-/// the off-diagonal block `P[h..c1, c0..h] += σ W[h..c1, :] W[c0..h, :]ᵀ` as one multiply and
+/// the off-diagonal block `P[h..c1, c0..h] += σ W[h..c1, :] W[c0..h, :]ᵀ` (multiplies of 512 columns) and
 /// recurse into both diagonal blocks, the two halves in parallel. Large multiplies re-read the
 /// left factor once per 1024 columns (matrixmultiply's panel) instead of once per tile, and
 /// only the leaves (at most [`TILE`] wide) compute their upper triangle in vain. `columns` holds
@@ -85,7 +87,17 @@ fn lower_blocks(
     let h = c0 + ((size as f64 * (1.0 - std::f64::consts::FRAC_1_SQRT_2)) as usize).max(8) / 8 * 8;
     let (left, right) = columns.split_at_mut((h - c0) * ld);
     let mut left_job = move || {
-        multiply(left, ld, (h, c0), (c1 - h, h - c0), w_rows, r, sign);
+        // The off-diagonal block in column pieces (stealable work; each piece re-reads the
+        // left factor, as matrixmultiply does per 1024 columns anyway).
+        let piece = |(p, columns): (usize, &mut [f64])| {
+            let col = c0 + p * OFF_DIAGONAL_COLUMNS;
+            multiply(columns, ld, (h, col), (c1 - h, columns.len() / ld), w_rows, r, sign);
+        };
+        if parallel {
+            left.par_chunks_mut(ld * OFF_DIAGONAL_COLUMNS).enumerate().for_each(piece);
+        } else {
+            left.chunks_mut(ld * OFF_DIAGONAL_COLUMNS).enumerate().for_each(piece);
+        }
         lower_blocks(left, ld, (c0, h), w_rows, r, sign, parallel);
     };
     let mut right_job = move || lower_blocks(right, ld, (h, c1), w_rows, r, sign, parallel);
