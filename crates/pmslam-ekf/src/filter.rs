@@ -5,7 +5,7 @@ use crate::config::EkfConfig;
 use crate::lowrank;
 use crate::model::{self, Odometry, Pose2, wrap_angle};
 use crate::rows;
-use nalgebra::{DMatrix, DMatrixView, Matrix2, Matrix3, Vector2};
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Matrix2, Matrix3, Vector2};
 use std::collections::HashMap;
 
 /// Number of pose entries at the head of the state: x, y, heading.
@@ -30,6 +30,8 @@ const MIN_CAPACITY: usize = 32;
 /// every column start onto the same cache sets and makes the tiled passes thrash.
 const CACHE_ALIAS_STRIDE: usize = 64;
 const CAPACITY_PAD: usize = 8;
+/// Measurements per block of the sequential pass (see `advance_later_rows`).
+const SEQUENTIAL_BLOCK: usize = 32;
 
 /// One measured landmark: its point in the rover frame and the point's covariance, as delivered
 /// by Direct Depth.
@@ -240,6 +242,7 @@ impl std::fmt::Debug for Ekf {
 /// Per-update work buffers, kept so that frames do not allocate (and page-fault) afresh.
 #[derive(Debug, Clone, Default)]
 struct Scratch {
+    y: Vec<f64>,
     wr: Vec<f64>,
     c: Vec<f64>,
     w_rows: Vec<f64>,
@@ -757,95 +760,123 @@ impl Ekf {
         let local_rows = POSE_DIM + ldc;
         scratch.wr.resize(local_rows * ldc, 0.0);
         scratch.c.resize(ldc * ldc, 0.0);
-        let (wr, c) = (&mut scratch.wr, &mut scratch.c);
-        let state_row = |local: usize| match local.checked_sub(POSE_DIM) {
-            None => local,
-            Some(l) => POSE_DIM + LANDMARK_DIM * known[l / 2].0 + l % 2,
-        };
-        let mut xr: Vec<f64> = (0..local_rows).map(|l| self.mean[state_row(l)]).collect();
+        let (wr, c, y) = (&mut scratch.wr, &mut scratch.c, &mut scratch.y);
+        let state_rows: Vec<usize> = (0..local_rows)
+            .map(|local| match local.checked_sub(POSE_DIM) {
+                None => local,
+                Some(l) => POSE_DIM + LANDMARK_DIM * known[l / 2].0 + l % 2,
+            })
+            .collect();
+        let state_row = |local: usize| state_rows[local];
+        let mut xr: Vec<f64> = state_rows.iter().map(|&row| self.mean[row]).collect();
         let mut accepted: Vec<rows::Accepted> = Vec::with_capacity(known.len());
         let mut results = Vec::with_capacity(known.len());
         let p0 = self.cov.as_slice();
-        for (k, (slot, measurement)) in known.iter().enumerate() {
-            let a = POSE_DIM + LANDMARK_DIM * slot;
-            let used = accepted.len();
-            let la = POSE_DIM + LANDMARK_DIM * k;
-            let pose = Pose2::new(xr[0], xr[1], xr[2]);
-            let landmark = Vector2::new(xr[la], xr[la + 1]);
-            let z_hat = model::observe(pose, landmark);
-            let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
-            let columns = [0, 1, 2, a, a + 1];
-            let locals = [0, 1, 2, la, la + 1];
-            let h = [
-                [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
-                [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
-            ];
-            // This measurement's coefficients C_qu = σ (H W_q)ᵀ into columns 2·used, 2·used + 1
-            // (kept only if it is accepted).
-            let (c0, c1) = c[2 * used * ldc..(2 * used + 2) * ldc].split_at_mut(ldc);
-            for (qt, (e0, e1)) in c0[..2 * used].iter_mut().zip(&mut c1[..2 * used]).enumerate() {
-                let [e_0, e_1] = h
-                    .map(|hr| (0..5).map(|k| hr[k] * wr[locals[k] * ldc + qt]).sum::<f64>() * sign);
-                (*e0, *e1) = (e_0, e_1);
-            }
-            let (c0, c1) = (&c0[..2 * used], &c1[..2 * used]);
-            // M = P_j Hᵀ at a local row: P₀ Hᵀ plus this frame's earlier updates Σ_q W_q C_qu.
-            let m_at = |l: usize, w_row: &[f64]| -> [f64; 2] {
-                let row = state_row(l);
-                let g = h.map(|hr| (0..5).map(|k| hr[k] * p0[columns[k] * ld + row]).sum::<f64>());
-                let (d0, d1) = dot2(w_row, c0, c1);
-                [g[0] + d0, g[1] + d1]
-            };
-            let m5 = locals.map(|l| m_at(l, &wr[l * ldc..l * ldc + 2 * used]));
-            let mut s = measurement.r;
-            for (r, hr) in h.iter().enumerate() {
-                for t in 0..2 {
-                    s[(r, t)] += (0..5).map(|k| hr[k] * m5[k][t]).sum::<f64>();
+        // Blocks of measurements: within a block the local rows of its measurements are kept up
+        // to date step by step; the rows of later measurements get the block's columns at its
+        // end, with one multiply (`advance_later_rows`).
+        let mut k0 = 0;
+        while k0 < known.len() {
+            let k1 = (k0 + SEQUENTIAL_BLOCK).min(known.len());
+            let u_start = accepted.len();
+            let block_rows_end = POSE_DIM + LANDMARK_DIM * k1;
+            for (k, (slot, measurement)) in known.iter().enumerate().take(k1).skip(k0) {
+                let a = POSE_DIM + LANDMARK_DIM * slot;
+                let used = accepted.len();
+                let la = POSE_DIM + LANDMARK_DIM * k;
+                let pose = Pose2::new(xr[0], xr[1], xr[2]);
+                let landmark = Vector2::new(xr[la], xr[la + 1]);
+                let z_hat = model::observe(pose, landmark);
+                let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
+                let columns = [0, 1, 2, a, a + 1];
+                let locals = [0, 1, 2, la, la + 1];
+                let h = [
+                    [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
+                    [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
+                ];
+                // This measurement's coefficients C_qu = σ (H W_q)ᵀ into columns 2·used, 2·used + 1
+                // (kept only if it is accepted).
+                let (c0, c1) = c[2 * used * ldc..(2 * used + 2) * ldc].split_at_mut(ldc);
+                for (qt, (e0, e1)) in c0[..2 * used].iter_mut().zip(&mut c1[..2 * used]).enumerate()
+                {
+                    let [e_0, e_1] = h.map(|hr| {
+                        (0..5).map(|k| hr[k] * wr[locals[k] * ldc + qt]).sum::<f64>() * sign
+                    });
+                    (*e0, *e1) = (e_0, e_1);
                 }
+                let (c0, c1) = (&c0[..2 * used], &c1[..2 * used]);
+                // M = P_j Hᵀ at a local row: P₀ Hᵀ plus this frame's earlier updates Σ_q W_q C_qu.
+                let m_at = |l: usize, w_row: &[f64]| -> [f64; 2] {
+                    let row = state_row(l);
+                    let g =
+                        h.map(|hr| (0..5).map(|k| hr[k] * p0[columns[k] * ld + row]).sum::<f64>());
+                    let (d0, d1) = dot2(w_row, c0, c1);
+                    [g[0] + d0, g[1] + d1]
+                };
+                let m5 = locals.map(|l| m_at(l, &wr[l * ldc..l * ldc + 2 * used]));
+                let mut s = measurement.r;
+                for (r, hr) in h.iter().enumerate() {
+                    for t in 0..2 {
+                        s[(r, t)] += (0..5).map(|k| hr[k] * m5[k][t]).sum::<f64>();
+                    }
+                }
+                let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
+                let det = s[(0, 0)] * s[(1, 1)] - off * off;
+                if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
+                    return Err(EkfError::NumericalFailure { id: measurement.id, det });
+                }
+                let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
+                let innovation = measurement.z - z_hat;
+                let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+                let is_accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
+                results.push((nis, is_accepted));
+                if !is_accepted {
+                    continue;
+                }
+                // x ← x + K ν with K = M G, G = s S⁻¹.
+                let g_nu = s_inv * innovation * gain_scale;
+                // S = L Lᵀ; W = w_scale · M L⁻ᵀ, i.e. each row w solves w Lᵀ = m.
+                let l00 = s[(0, 0)].sqrt();
+                let l10 = off / l00;
+                let l11 = (det / s[(0, 0)]).sqrt();
+                let this = rows::Accepted {
+                    columns,
+                    h,
+                    inv_l00: 1.0 / l00,
+                    l10,
+                    inv_l11: 1.0 / l11,
+                    g_nu: [g_nu.x, g_nu.y],
+                };
+                // The rows still needed: the pose and the landmarks measured later in the frame.
+                let mut update_row = |l: usize, m: [f64; 2], wr: &mut [f64]| {
+                    let first = m[0] * this.inv_l00;
+                    wr[l * ldc + 2 * used] = w_scale * first;
+                    wr[l * ldc + 2 * used + 1] = w_scale * ((m[1] - first * l10) * this.inv_l11);
+                    xr[l] += m[0] * this.g_nu[0] + m[1] * this.g_nu[1];
+                };
+                for (l, &m) in m5.iter().enumerate().take(POSE_DIM) {
+                    update_row(l, m, wr);
+                }
+                for l in la + LANDMARK_DIM..block_rows_end {
+                    let m = m_at(l, &wr[l * ldc..l * ldc + 2 * used]);
+                    update_row(l, m, wr);
+                }
+                xr[2] = wrap_angle(xr[2]);
+                accepted.push(this);
             }
-            let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
-            let det = s[(0, 0)] * s[(1, 1)] - off * off;
-            if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
-                return Err(EkfError::NumericalFailure { id: measurement.id, det });
-            }
-            let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
-            let innovation = measurement.z - z_hat;
-            let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
-            let is_accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
-            results.push((nis, is_accepted));
-            if !is_accepted {
-                continue;
-            }
-            // x ← x + K ν with K = M G, G = s S⁻¹.
-            let g_nu = s_inv * innovation * gain_scale;
-            // S = L Lᵀ; W = w_scale · M L⁻ᵀ, i.e. each row w solves w Lᵀ = m.
-            let l00 = s[(0, 0)].sqrt();
-            let l10 = off / l00;
-            let l11 = (det / s[(0, 0)]).sqrt();
-            let this = rows::Accepted {
-                columns,
-                h,
-                inv_l00: 1.0 / l00,
-                l10,
-                inv_l11: 1.0 / l11,
-                g_nu: [g_nu.x, g_nu.y],
-            };
-            // The rows still needed: the pose and the landmarks measured later in the frame.
-            let mut update_row = |l: usize, m: [f64; 2], wr: &mut [f64]| {
-                let first = m[0] * this.inv_l00;
-                wr[l * ldc + 2 * used] = w_scale * first;
-                wr[l * ldc + 2 * used + 1] = w_scale * ((m[1] - first * l10) * this.inv_l11);
-                xr[l] += m[0] * this.g_nu[0] + m[1] * this.g_nu[1];
-            };
-            for (l, &m) in m5.iter().enumerate().take(POSE_DIM) {
-                update_row(l, m, wr);
-            }
-            for l in la + LANDMARK_DIM..local_rows {
-                let m = m_at(l, &wr[l * ldc..l * ldc + 2 * used]);
-                update_row(l, m, wr);
-            }
-            xr[2] = wrap_angle(xr[2]);
-            accepted.push(this);
+            let later = Later { from: block_rows_end, state_rows: &state_rows };
+            advance_later_rows(
+                p0,
+                ld,
+                later,
+                &accepted,
+                u_start,
+                (wr, c, ldc),
+                w_scale,
+                &mut xr,
+                y,
+            );
+            k0 = k1;
         }
         if !accepted.is_empty() {
             let r = LANDMARK_DIM * accepted.len();
@@ -867,6 +898,72 @@ impl Ekf {
         }
         self.scratch = scratch;
         Ok(results)
+    }
+}
+
+/// The local rows from which [`advance_later_rows`] works, and the state row of every local row.
+#[derive(Clone, Copy)]
+struct Later<'a> {
+    from: usize,
+    state_rows: &'a [usize],
+}
+
+/// At the end of a block of the sequential pass: the local rows of the later measurements
+/// (`later.from..`) get W's columns of the block's accepted measurements (`u_start..`) and the
+/// block's mean increments, by the recurrence of [`rows`]: `P₀ Hᵀ`, plus the earlier blocks as
+/// one multiply, plus the block itself in order. `wr` (row-major, stride `ldc`) already holds
+/// their columns before `u_start`; `c` holds the coefficients; `y` is a work buffer.
+#[allow(clippy::too_many_arguments)]
+fn advance_later_rows(
+    p0: &[f64],
+    ld: usize,
+    later: Later<'_>,
+    accepted: &[rows::Accepted],
+    u_start: usize,
+    (wr, c, ldc): (&mut [f64], &[f64], usize),
+    w_scale: f64,
+    xr: &mut [f64],
+    y: &mut Vec<f64>,
+) {
+    let from = later.from;
+    let count = xr.len().saturating_sub(from);
+    let block = accepted.get(u_start..).unwrap_or_default();
+    if count == 0 || block.is_empty() || ldc == 0 {
+        return;
+    }
+    let width = LANDMARK_DIM * block.len();
+    y.resize(count * width, 0.0);
+    // Column-major count × width: column 2j + t is M_{u_start + j}[:, t].
+    let y = &mut y[..count * width];
+    for (j, acc) in block.iter().enumerate() {
+        for (t, hr) in acc.h.iter().enumerate() {
+            let column = &mut y[(2 * j + t) * count..(2 * j + t + 1) * count];
+            for (o, &row) in column.iter_mut().zip(&later.state_rows[from..]) {
+                *o = (0..5).map(|k| hr[k] * p0[acc.columns[k] * ld + row]).sum::<f64>();
+            }
+        }
+    }
+    if u_start > 0 {
+        let done = 2 * u_start;
+        let a = DMatrixView::from_slice_with_strides(&wr[from * ldc..], count, done, ldc, 1);
+        let b = DMatrixView::from_slice_with_strides(&c[done * ldc..], done, width, 1, ldc);
+        DMatrixViewMut::from_slice(y, count, width).gemm(1.0, &a, &b, 1.0);
+    }
+    let rows = wr[from * ldc..].chunks_exact_mut(ldc).zip(&mut xr[from..]);
+    for (i, (w_row, x)) in rows.enumerate() {
+        for (j, acc) in block.iter().enumerate() {
+            let u = u_start + j;
+            let (mut m0, mut m1) = (y[2 * j * count + i], y[(2 * j + 1) * count + i]);
+            for q in u_start..u {
+                let (x0, x1) = (w_row[2 * q], w_row[2 * q + 1]);
+                m0 += x0 * c[2 * u * ldc + 2 * q] + x1 * c[2 * u * ldc + 2 * q + 1];
+                m1 += x0 * c[(2 * u + 1) * ldc + 2 * q] + x1 * c[(2 * u + 1) * ldc + 2 * q + 1];
+            }
+            *x += m0 * acc.g_nu[0] + m1 * acc.g_nu[1];
+            let first = m0 * acc.inv_l00;
+            w_row[2 * u] = w_scale * first;
+            w_row[2 * u + 1] = w_scale * ((m1 - first * acc.l10) * acc.inv_l11);
+        }
     }
 }
 
