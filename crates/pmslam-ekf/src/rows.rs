@@ -27,6 +27,10 @@ const BLOCK: usize = 32;
 /// Smaller states run on the calling thread (the pieces are the same, so are the bits).
 const PARALLEL_MIN_N: usize = 2 * ROW_CHUNK;
 
+thread_local! {
+    static LOCAL: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// What the row pass needs of one accepted measurement.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Accepted {
@@ -67,19 +71,30 @@ pub(crate) fn solve(
     if n == 0 || r == 0 || w_rows.len() != n * r {
         return;
     }
-    let work = |local: &mut Vec<f64>, (chunk, (w_chunk, x)): (usize, (&mut [f64], &mut [f64]))| {
-        solve_chunk(p0, ld, accepted, coefficients, w_scale, chunk * ROW_CHUNK, x, w_chunk, local);
+    let work = |(chunk, (w_chunk, x)): (usize, (&mut [f64], &mut [f64]))| {
+        // A work buffer per thread, kept across frames (a fresh one would be page-faulted in).
+        LOCAL.with_borrow_mut(|local| {
+            solve_chunk(
+                p0,
+                ld,
+                accepted,
+                coefficients,
+                w_scale,
+                chunk * ROW_CHUNK,
+                x,
+                w_chunk,
+                local,
+            );
+        });
     };
-    let chunks = w_rows.chunks_mut(ROW_CHUNK * r).zip(mean.chunks_mut(ROW_CHUNK));
     if n < PARALLEL_MIN_N {
-        let mut local = Vec::new();
-        chunks.enumerate().for_each(|item| work(&mut local, item));
+        w_rows.chunks_mut(ROW_CHUNK * r).zip(mean.chunks_mut(ROW_CHUNK)).enumerate().for_each(work);
     } else {
         w_rows
             .par_chunks_mut(ROW_CHUNK * r)
             .zip(mean.par_chunks_mut(ROW_CHUNK))
             .enumerate()
-            .for_each_init(Vec::new, work);
+            .for_each(work);
     }
 }
 
