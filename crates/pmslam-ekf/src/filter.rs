@@ -947,7 +947,7 @@ fn advance_later_rows(
         let done = 2 * u_start;
         let a = DMatrixView::from_slice_with_strides(&wr[from * ldc..], count, done, ldc, 1);
         let b = DMatrixView::from_slice_with_strides(&c[done * ldc..], done, width, 1, ldc);
-        DMatrixViewMut::from_slice(y, count, width).gemm(1.0, &a, &b, 1.0);
+        lowrank::gemm_accumulate(&mut DMatrixViewMut::from_slice(y, count, width), 1.0, &a, &b);
     }
     let rows = wr[from * ldc..].chunks_exact_mut(ldc).zip(&mut xr[from..]);
     for (i, (w_row, x)) in rows.enumerate() {

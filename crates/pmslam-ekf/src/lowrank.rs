@@ -17,7 +17,8 @@
 //! Cost: r·n² flops (only the lower triangle is multiplied) plus one read and write of P for
 //! the multiply and one for the mirror copy.
 
-use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut};
+use nalgebra::storage::{Storage, StorageMut};
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Dyn, Matrix};
 use rayon::prelude::*;
 
 /// Columns per slab of the multiply and of the mirror copy: the unit of parallel work. A slab's
@@ -123,7 +124,38 @@ fn multiply(
     let mut y = DMatrixViewMut::from_slice_with_strides_mut(&mut columns[row..], rows, cols, 1, ld);
     let a = DMatrixView::from_slice_with_strides(&w_rows[row * r..], rows, r, r, 1);
     let b = DMatrixView::from_slice(&w_rows[col * r..(col + cols) * r], r, cols);
-    y.gemm(sign, &a, &b, 1.0);
+    gemm_accumulate(&mut y, sign, &a, &b);
+}
+
+/// `y += alpha · a · b`, through matrixmultiply (nalgebra's gemm) when every dimension exceeds
+/// 5, else by a plain loop. nalgebra 0.35's own small-size fallback must not see a factor whose
+/// columns are strided (row-major views): it walks the column's whole underlying slice, not its
+/// rows, and reads and writes out of bounds.
+pub(crate) fn gemm_accumulate<SY, SA, SB>(
+    y: &mut Matrix<f64, Dyn, Dyn, SY>,
+    alpha: f64,
+    a: &Matrix<f64, Dyn, Dyn, SA>,
+    b: &Matrix<f64, Dyn, Dyn, SB>,
+) where
+    SY: StorageMut<f64, Dyn, Dyn>,
+    SA: Storage<f64, Dyn, Dyn>,
+    SB: Storage<f64, Dyn, Dyn>,
+{
+    const NALGEBRA_SMALL_DIM: usize = 5;
+    let (rows, cols) = y.shape();
+    let inner = a.ncols();
+    if rows > NALGEBRA_SMALL_DIM && cols > NALGEBRA_SMALL_DIM && inner > NALGEBRA_SMALL_DIM {
+        y.gemm(alpha, a, b, 1.0);
+        return;
+    }
+    for j in 0..cols {
+        for p in 0..inner {
+            let bpj = alpha * b[(p, j)];
+            for i in 0..rows {
+                y[(i, j)] += a[(i, p)] * bpj;
+            }
+        }
+    }
 }
 
 /// Copies the strict lower triangle onto the strict upper one (`P_ij ← P_ji`, i < j). Each

@@ -140,7 +140,7 @@ fn solve_chunk(
             let a = DMatrixView::from_slice(done, rows, 2 * u0);
             let b = DMatrixView::from_slice_with_strides(&c[2 * u0 * ldc..], 2 * u0, width, 1, ldc);
             let mut y = DMatrixViewMut::from_slice(&mut current[..width * rows], rows, width);
-            y.gemm(1.0, &a, &b, 1.0);
+            crate::lowrank::gemm_accumulate(&mut y, 1.0, &a, &b);
         }
         // The block itself, in order: M_u += Σ_{u₀≤q<u} W_q C_qu, then W_u and the mean.
         for (u, acc) in accepted.iter().enumerate().take(u1).skip(u0) {

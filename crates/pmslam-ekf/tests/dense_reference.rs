@@ -276,3 +276,37 @@ fn augment_matches_dense_reference() {
         assert_eq!(ekf.landmark_ids().last(), Some(&1));
     }
 }
+
+#[test]
+fn gated_frame_matches_dense_reference_on_its_accepted_measurements() {
+    // Rejected measurements leave the state alone, so a gated frame equals the dense sequential
+    // update over the accepted ones, in order. Frames longer than a block of the sequential pass
+    // (32), with rejections inside the blocks.
+    let mut rng = Pcg64::seed_from_u64(0x6A7E);
+    for (landmarks, measured, gate) in [(200, 70, 400.0), (150, 100, 1500.0), (60, 45, 150.0), (200, 70, 40.0)] {
+        let case = random_case(&mut rng, landmarks);
+        let mut slots: Vec<usize> = (0..landmarks).collect();
+        for i in (1..slots.len()).rev() {
+            slots.swap(i, rng.random_range(0..=i));
+        }
+        slots.truncate(measured);
+        let ms = measurements_for(&mut rng, &case, &slots);
+        let config = EkfConfig { gate_nis: Some(gate), ..EkfConfig::default() };
+        let mut ekf = Ekf::from_state(config, &case.mean, &case.cov, &case.ids).unwrap();
+        let report = ekf.update_frame(&ms).unwrap();
+        let kept: Vec<Measurement> = ms
+            .iter()
+            .zip(&report.outcomes)
+            .filter(|(_, o)| o.status == pmslam_ekf::MeasurementStatus::Accepted)
+            .map(|(m, _)| *m)
+            .collect();
+        eprintln!("{landmarks} landmarks, gate {gate}: {} of {measured} accepted", kept.len());
+        assert!(report.rejected > 0 && report.accepted > 0);
+        let mut mean = DVector::from_vec(case.mean.clone());
+        let mut cov = case.cov.clone();
+        let ids = case.ids.clone();
+        let slot_of = move |id: u64| ids.iter().position(|&x| x == id).unwrap();
+        dense_update(&mut mean, &mut cov, &slot_of, &kept, 1.0);
+        assert_close(&format!("gated ({landmarks} landmarks, gate {gate})"), &ekf, &mean, &cov);
+    }
+}
