@@ -537,7 +537,7 @@ impl Ekf {
         if self.slot_of.contains_key(&checked.id) {
             return Err(EkfError::DuplicateLandmark { id: checked.id });
         }
-        self.augment_checked(&checked)
+        self.augment_checked(&[checked])
     }
 
     /// The new landmark's mean and covariance block, or an error if they are not finite.
@@ -559,32 +559,65 @@ impl Ekf {
         }
     }
 
-    fn augment_checked(&mut self, m: &CheckedMeasurement) -> Result<(), EkfError> {
-        let (p_world, p_ll) = self.augment_prepare(m)?;
+    /// Augments the landmarks of `ms` (distinct ids not in the map), in order: the same values
+    /// as augmenting them one by one, but the covariance's new rows are written column by
+    /// column (one contiguous run per column) instead of one strided row per landmark. Nothing
+    /// changes if one of them fails [`Ekf::augment_prepare`].
+    fn augment_checked(&mut self, ms: &[CheckedMeasurement]) -> Result<(), EkfError> {
         let pose = self.world_from_rover();
-        let (g_pose, _) = model::landmark_in_world_jacobians(pose, m.z);
-        let n = self.mean.len();
-        self.reserve(n + LANDMARK_DIM);
-        let a = n;
-        for j in 0..n {
-            let column =
-                nalgebra::Vector3::new(self.cov[(0, j)], self.cov[(1, j)], self.cov[(2, j)]);
-            let row = g_pose * column;
-            for r in 0..LANDMARK_DIM {
-                self.cov[(a + r, j)] = row[r];
-                self.cov[(j, a + r)] = row[r];
+        let mut new = Vec::with_capacity(ms.len());
+        for m in ms {
+            let (p_world, p_ll) = self.augment_prepare(m)?;
+            let (g_pose, _) = model::landmark_in_world_jacobians(pose, m.z);
+            new.push((p_world, p_ll, g_pose));
+        }
+        let n0 = self.mean.len();
+        let n1 = n0 + LANDMARK_DIM * ms.len();
+        self.reserve(n1);
+        let ld = self.cov.nrows();
+        let data = self.cov.as_mut_slice();
+        // P_lj = G_x P_xj for the old columns j: the new rows, one run per column.
+        for j in 0..n0 {
+            let column = &mut data[j * ld..j * ld + n1];
+            let pose_rows = nalgebra::Vector3::new(column[0], column[1], column[2]);
+            for (k, (_, _, g_pose)) in new.iter().enumerate() {
+                let row = g_pose * pose_rows;
+                column[n0 + LANDMARK_DIM * k] = row[0];
+                column[n0 + LANDMARK_DIM * k + 1] = row[1];
             }
         }
-        let off = 0.5 * (p_ll[(0, 1)] + p_ll[(1, 0)]);
-        self.cov[(a, a)] = p_ll[(0, 0)];
-        self.cov[(a + 1, a + 1)] = p_ll[(1, 1)];
-        self.cov[(a, a + 1)] = off;
-        self.cov[(a + 1, a)] = off;
-        self.mean.push(p_world.x);
-        self.mean.push(p_world.y);
-        self.slot_of.insert(m.id, self.ids.len());
-        self.ids.push(m.id);
-        self.last_seen.push(self.frame);
+        // Their mirror P_jl, the new columns' old rows.
+        for j in 0..n0 {
+            for a in n0..n1 {
+                data[a * ld + j] = data[j * ld + a];
+            }
+        }
+        // Between new landmarks (each against the earlier ones, through the pose rows of their
+        // columns, as one-by-one augments do), and each one's own block.
+        for (k, (_, p_ll, g_pose)) in new.iter().enumerate() {
+            let a = n0 + LANDMARK_DIM * k;
+            for j in n0..a {
+                let pose_rows =
+                    nalgebra::Vector3::new(data[j * ld], data[j * ld + 1], data[j * ld + 2]);
+                let row = g_pose * pose_rows;
+                for r in 0..LANDMARK_DIM {
+                    data[j * ld + a + r] = row[r];
+                    data[(a + r) * ld + j] = row[r];
+                }
+            }
+            let off = 0.5 * (p_ll[(0, 1)] + p_ll[(1, 0)]);
+            data[a * ld + a] = p_ll[(0, 0)];
+            data[(a + 1) * ld + a + 1] = p_ll[(1, 1)];
+            data[(a + 1) * ld + a] = off;
+            data[a * ld + a + 1] = off;
+        }
+        for (m, (p_world, _, _)) in ms.iter().zip(&new) {
+            self.mean.push(p_world.x);
+            self.mean.push(p_world.y);
+            self.slot_of.insert(m.id, self.ids.len());
+            self.ids.push(m.id);
+            self.last_seen.push(self.frame);
+        }
         Ok(())
     }
 
@@ -722,11 +755,9 @@ impl Ekf {
         };
         let unknown: Vec<CheckedMeasurement> =
             checked.into_iter().filter(|m| !self.slot_of.contains_key(&m.id)).collect();
-        for m in &unknown {
-            // Checked above; within the input limits it cannot fail after the update.
-            self.augment_checked(m)?;
-            report.augmented += 1;
-        }
+        // Checked above; within the input limits it cannot fail after the update.
+        self.augment_checked(&unknown)?;
+        report.augmented += unknown.len();
         report.pruned = self.prune();
         report.position_std = self.position_std();
         Ok(report)
@@ -1037,6 +1068,40 @@ mod tests {
         assert_eq!(report.nis_normalised(), Some(1.25));
         let empty = FrameReport { nis_sum: 0.0, nis_count: 0, ..report };
         assert_eq!(empty.nis_mean(), None);
+    }
+
+    #[test]
+    fn batch_augment_equals_one_by_one_bit_for_bit() {
+        let mut ekf = Ekf::new(
+            EkfConfig::default(),
+            Pose2::new(1.0, -2.0, 0.3),
+            [[1e-2, 2e-3, 1e-3], [2e-3, 2e-2, -1e-3], [1e-3, -1e-3, 5e-3]],
+        )
+        .unwrap();
+        let m = |id: u64| {
+            let t = id as f64;
+            check_measurement(&Measurement {
+                id,
+                p_landmark_in_rover: [3.0 + 0.37 * t, -1.0 + 0.21 * t],
+                covariance: [[0.01, 0.002], [0.002, 0.02]],
+            })
+            .unwrap()
+        };
+        for id in 0..5 {
+            ekf.augment_checked(&[m(id)]).unwrap();
+            ekf.predict(Odometry::new(0.4, 0.05, 0.1)).unwrap();
+        }
+        let batch: Vec<CheckedMeasurement> = (5..17).map(m).collect();
+        let mut one_by_one = ekf.clone();
+        ekf.augment_checked(&batch).unwrap();
+        for x in &batch {
+            one_by_one.augment_checked(std::slice::from_ref(x)).unwrap();
+        }
+        assert_eq!(ekf.ids, one_by_one.ids);
+        let bits = |e: &Ekf| -> Vec<u64> {
+            e.mean.iter().chain(e.covariance().iter()).map(|v| v.to_bits()).collect()
+        };
+        assert_eq!(bits(&ekf), bits(&one_by_one));
     }
 
     #[test]

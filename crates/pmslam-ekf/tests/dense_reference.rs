@@ -283,7 +283,9 @@ fn gated_frame_matches_dense_reference_on_its_accepted_measurements() {
     // update over the accepted ones, in order. Frames longer than a block of the sequential pass
     // (32), with rejections inside the blocks.
     let mut rng = Pcg64::seed_from_u64(0x6A7E);
-    for (landmarks, measured, gate) in [(200, 70, 400.0), (150, 100, 1500.0), (60, 45, 150.0), (200, 70, 40.0)] {
+    for (landmarks, measured, gate) in
+        [(200, 70, 400.0), (150, 100, 1500.0), (60, 45, 150.0), (200, 70, 40.0)]
+    {
         let case = random_case(&mut rng, landmarks);
         let mut slots: Vec<usize> = (0..landmarks).collect();
         for i in (1..slots.len()).rev() {
