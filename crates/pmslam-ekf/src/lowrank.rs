@@ -178,14 +178,33 @@ fn mirror_lower_to_upper(data: &mut [f64], ld: usize, n: usize) {
         let mut ib = 0;
         while ib < j_end {
             let ie = (ib + COPY_ROWS).min(j_end);
-            for (dj, upper) in columns.iter_mut().enumerate() {
-                let j = j0 + dj;
-                let end = ie.min(j);
-                if ib >= end {
-                    continue;
-                }
-                for (i, dst) in (ib..end).zip(&mut upper[ib..end]) {
-                    *dst = lowers[i][j - i];
+            for (g, group) in columns.chunks_mut(8).enumerate() {
+                let js = j0 + 8 * g;
+                let mut i0 = ib;
+                while i0 < ie.min(js + group.len()) {
+                    if group.len() == 8 && i0 + 8 <= ie.min(js) {
+                        // A full 8×8 block above the diagonal: eight contiguous reads, eight
+                        // contiguous writes.
+                        let mut tile = [[0.0f64; 8]; 8];
+                        for (a, row) in tile.iter_mut().enumerate() {
+                            let i = i0 + a;
+                            row.copy_from_slice(&lowers[i][js - i..js - i + 8]);
+                        }
+                        for (b, upper) in group.iter_mut().enumerate() {
+                            for (dst, row) in upper[i0..i0 + 8].iter_mut().zip(&tile) {
+                                *dst = row[b];
+                            }
+                        }
+                    } else {
+                        for (b, upper) in group.iter_mut().enumerate() {
+                            let j = js + b;
+                            let end = (i0 + 8).min(ie).min(j);
+                            for i in i0..end {
+                                upper[i] = lowers[i][j - i];
+                            }
+                        }
+                    }
+                    i0 += 8;
                 }
             }
             ib = ie;
