@@ -30,6 +30,10 @@ const MIN_CAPACITY: usize = 32;
 /// every column start onto the same cache sets and makes the tiled passes thrash.
 const CACHE_ALIAS_STRIDE: usize = 64;
 const CAPACITY_PAD: usize = 8;
+/// Frames with `n · m` (state size × known measurements) up to this run the one-pass update
+/// ([`Ekf::update_sequential_small`]): its n × 2m factor (≤ 1 MiB) stays in cache, and the
+/// separate pass over the local rows would cost as much as it saves.
+const SMALL_FRAME: usize = 65_536;
 /// Measurements per block of the sequential pass (see `advance_later_rows`).
 const SEQUENTIAL_BLOCK: usize = 32;
 
@@ -242,6 +246,8 @@ impl std::fmt::Debug for Ekf {
 /// Per-update work buffers, kept so that frames do not allocate (and page-fault) afresh.
 #[derive(Debug, Clone, Default)]
 struct Scratch {
+    w: Vec<f64>,
+    m: Vec<f64>,
     y: Vec<f64>,
     wr: Vec<f64>,
     c: Vec<f64>,
@@ -763,6 +769,121 @@ impl Ekf {
         Ok(report)
     }
 
+    /// [`Ekf::update_sequential`] for small frames (`n · m` up to [`SMALL_FRAME`]): the
+    /// recurrence for M and W over all n rows at once, measurement by measurement (W, n × 2m,
+    /// stays in cache), and the rank-2m update at the end. No separate pass over the local
+    /// rows, no threads.
+    fn update_sequential_small(
+        &mut self,
+        known: &[(usize, CheckedMeasurement)],
+        gain_scale: f64,
+    ) -> Result<Vec<(f64, bool)>, EkfError> {
+        let n = self.mean.len();
+        let ld = self.cov.nrows();
+        // Eq. above: σ W Wᵀ with W scaled by sqrt|s² − 2s|.
+        let joseph_coefficient = gain_scale * gain_scale - 2.0 * gain_scale;
+        let sign = joseph_coefficient.signum();
+        let w_scale = joseph_coefficient.abs().sqrt();
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.w.resize(LANDMARK_DIM * known.len() * n, 0.0);
+        scratch.m.resize(LANDMARK_DIM * n, 0.0);
+        let (w_cols, m) = (&mut scratch.w, &mut scratch.m);
+        let mut mean = self.mean.clone();
+        let mut results = Vec::with_capacity(known.len());
+        let mut used = 0usize;
+        let p0 = self.cov.as_slice();
+        for (slot, measurement) in known {
+            let a = POSE_DIM + LANDMARK_DIM * slot;
+            let pose = Pose2::new(mean[0], mean[1], mean[2]);
+            let landmark = Vector2::new(mean[a], mean[a + 1]);
+            let z_hat = model::observe(pose, landmark);
+            let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
+            let columns = [0, 1, 2, a, a + 1];
+            let h = [
+                [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
+                [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
+            ];
+            let (m0, m1) = m.split_at_mut(n);
+            // M = P₀ Hᵀ from the 5 relevant columns of P₀.
+            {
+                let [c0, c1, c2, c3, c4] = columns.map(|k| &p0[k * ld..k * ld + n]);
+                let [h0, h1] = h;
+                // Zipped slices of equal length: no bounds checks, vectorisable.
+                let rows = c0.iter().zip(c1).zip(c2).zip(c3).zip(c4);
+                for ((o0, o1), p) in m0.iter_mut().zip(m1.iter_mut()).zip(rows) {
+                    let ((((&p0i, &p1i), &p2i), &p3i), &p4i) = p;
+                    *o0 = h0[0] * p0i + h0[1] * p1i + h0[2] * p2i + h0[3] * p3i + h0[4] * p4i;
+                    *o1 = h1[0] * p0i + h1[1] * p1i + h1[2] * p2i + h1[3] * p3i + h1[4] * p4i;
+                }
+            }
+            // This frame's earlier updates: M += σ Σ_q W_q (H W_q)ᵀ.
+            for q in 0..used {
+                let (wq0, wq1) = w_cols[2 * q * n..(2 * q + 2) * n].split_at(n);
+                // e[r][t] = (H W_q)[r, t]
+                let e = [0, 1].map(|r| {
+                    [wq0, wq1]
+                        .map(|wt| (0..5).map(|k| h[r][k] * wt[columns[k]]).sum::<f64>() * sign)
+                });
+                let [[e00, e01], [e10, e11]] = e;
+                for (((o0, o1), &x0), &x1) in m0.iter_mut().zip(m1.iter_mut()).zip(wq0).zip(wq1) {
+                    *o0 += x0 * e00 + x1 * e01;
+                    *o1 += x0 * e10 + x1 * e11;
+                }
+            }
+            let mut s = measurement.r;
+            for (r, hr) in h.iter().enumerate() {
+                for (t, mt) in [&*m0, &*m1].iter().enumerate() {
+                    s[(r, t)] += (0..5).map(|k| hr[k] * mt[columns[k]]).sum::<f64>();
+                }
+            }
+            let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
+            let det = s[(0, 0)] * s[(1, 1)] - off * off;
+            if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
+                return Err(EkfError::NumericalFailure { id: measurement.id, det });
+            }
+            let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
+            let innovation = measurement.z - z_hat;
+            let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+            let accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
+            results.push((nis, accepted));
+            if !accepted {
+                continue;
+            }
+            // x ← x + K ν with K = M G, G = s S⁻¹.
+            let g_nu = s_inv * innovation * gain_scale;
+            // S = L Lᵀ; W = w_scale · M L⁻ᵀ, i.e. each row w solves w Lᵀ = m.
+            let l00 = s[(0, 0)].sqrt();
+            let l10 = off / l00;
+            let l11 = (det / s[(0, 0)]).sqrt();
+            let (w0, w1) = w_cols[2 * used * n..(2 * used + 2) * n].split_at_mut(n);
+            let (inv_l00, inv_l11) = (1.0 / l00, 1.0 / l11);
+            for ((((x, o0), o1), &mi0), &mi1) in
+                mean.iter_mut().zip(w0.iter_mut()).zip(w1.iter_mut()).zip(&*m0).zip(&*m1)
+            {
+                *x += mi0 * g_nu.x + mi1 * g_nu.y;
+                let first = mi0 * inv_l00;
+                *o0 = w_scale * first;
+                *o1 = w_scale * ((mi1 - first * l10) * inv_l11);
+            }
+            mean[2] = wrap_angle(mean[2]);
+            used += 1;
+        }
+        if used > 0 && sign != 0.0 {
+            let r = LANDMARK_DIM * used;
+            // The rank-r kernel takes W row by row.
+            scratch.w_rows.resize(r * n, 0.0);
+            for (i, row) in scratch.w_rows[..r * n].chunks_exact_mut(r).enumerate() {
+                for (k, o) in row.iter_mut().enumerate() {
+                    *o = scratch.w[k * n + i];
+                }
+            }
+            lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_rows[..r * n], r, sign);
+        }
+        self.scratch = scratch;
+        self.mean = mean;
+        Ok(results)
+    }
+
     /// The sequential update of known measurements `(slot, measurement)`, with the covariance
     /// update deferred to one pass at the end. Returns `(nis, accepted)` per measurement.
     ///
@@ -778,6 +899,9 @@ impl Ekf {
         gain_scale: f64,
     ) -> Result<Vec<(f64, bool)>, EkfError> {
         let n = self.mean.len();
+        if n * known.len() <= SMALL_FRAME {
+            return self.update_sequential_small(known, gain_scale);
+        }
         let ld = self.cov.nrows();
         // Eq. above: σ W Wᵀ with W scaled by sqrt|s² − 2s|.
         let joseph_coefficient = gain_scale * gain_scale - 2.0 * gain_scale;
@@ -830,25 +954,24 @@ impl Ekf {
                 let (c0, c1) = c[2 * used * ldc..(2 * used + 2) * ldc].split_at_mut(ldc);
                 for (qt, (e0, e1)) in c0[..2 * used].iter_mut().zip(&mut c1[..2 * used]).enumerate()
                 {
-                    let [e_0, e_1] = h.map(|hr| {
-                        (0..5).map(|k| hr[k] * wr[locals[k] * ldc + qt]).sum::<f64>() * sign
-                    });
+                    let v = gather5(&locals, |l| wr[l * ldc + qt]);
+                    let [e_0, e_1] = [dot5(&h[0], v) * sign, dot5(&h[1], v) * sign];
                     (*e0, *e1) = (e_0, e_1);
                 }
                 let (c0, c1) = (&c0[..2 * used], &c1[..2 * used]);
                 // M = P_j Hᵀ at a local row: P₀ Hᵀ plus this frame's earlier updates Σ_q W_q C_qu.
                 let m_at = |l: usize, w_row: &[f64]| -> [f64; 2] {
                     let row = state_row(l);
-                    let g =
-                        h.map(|hr| (0..5).map(|k| hr[k] * p0[columns[k] * ld + row]).sum::<f64>());
+                    let v = gather5(&columns, |c| p0[c * ld + row]);
+                    let g = [dot5(&h[0], v), dot5(&h[1], v)];
                     let (d0, d1) = dot2(w_row, c0, c1);
                     [g[0] + d0, g[1] + d1]
                 };
-                let m5 = locals.map(|l| m_at(l, &wr[l * ldc..l * ldc + 2 * used]));
+                let m5 = gather5(&locals, |l| m_at(l, &wr[l * ldc..l * ldc + 2 * used]));
                 let mut s = measurement.r;
                 for (r, hr) in h.iter().enumerate() {
                     for t in 0..2 {
-                        s[(r, t)] += (0..5).map(|k| hr[k] * m5[k][t]).sum::<f64>();
+                        s[(r, t)] += dot5(hr, gather5(&m5, |m| m[t]));
                     }
                 }
                 let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
@@ -970,7 +1093,7 @@ fn advance_later_rows(
         for (t, hr) in acc.h.iter().enumerate() {
             let column = &mut y[(2 * j + t) * count..(2 * j + t + 1) * count];
             for (o, &row) in column.iter_mut().zip(&later.state_rows[from..]) {
-                *o = (0..5).map(|k| hr[k] * p0[acc.columns[k] * ld + row]).sum::<f64>();
+                *o = dot5(hr, gather5(&acc.columns, |c| p0[c * ld + row]));
             }
         }
     }
@@ -996,6 +1119,18 @@ fn advance_later_rows(
             w_row[2 * u + 1] = w_scale * ((m1 - first * acc.l10) * acc.inv_l11);
         }
     }
+}
+
+/// `[f(x₀), …, f(x₄)]`, spelled out (`<[T; 5]>::map` was not inlined in the hot loops).
+#[inline(always)]
+fn gather5<T: Copy, U>(x: &[T; 5], f: impl Fn(T) -> U) -> [U; 5] {
+    [f(x[0]), f(x[1]), f(x[2]), f(x[3]), f(x[4])]
+}
+
+/// `h · v` for the 5 non-zero columns of a measurement Jacobian row.
+#[inline]
+fn dot5(h: &[f64; 5], v: [f64; 5]) -> f64 {
+    h[0] * v[0] + h[1] * v[1] + h[2] * v[2] + h[3] * v[3] + h[4] * v[4]
 }
 
 /// `(w · c0, w · c1)` over equal lengths, with four partial sums per product in a fixed order.

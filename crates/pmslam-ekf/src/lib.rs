@@ -71,7 +71,9 @@
 //! sequential Joseph updates, each linearised at the state updated by the measurements before
 //! it (checked against a dense textbook implementation in `tests/dense_reference.rs`).
 //!
-//! The work is done in three passes, the last two spread over rayon's pool:
+//! Small frames (n · m up to 65 536, the n × 2m factor W within 1 MiB) run the recurrence over
+//! all n rows at once, measurement by measurement, then the rank-2m update. Larger frames are
+//! done in three passes, the last two spread over rayon's pool:
 //!
 //! 1. Sequentially over the measurements, but only on the rows of M and W that the gating and
 //!    the gains need: the pose rows and the rows of the landmarks measured later in the frame

@@ -135,8 +135,9 @@ fn frame_update_matches_dense_joseph_reference() {
     let mut rng = Pcg64::seed_from_u64(0xD15E);
     // Sizes on both sides of the 6-column threshold where the multiply switches to
     // matrixmultiply, one frame larger than a gemm block (256) in the state, and frames with
-    // several row chunks (128 rows), column slabs (256) and measurement blocks (16), a partial
-    // last one included, so that the parallel paths run.
+    // several row chunks (128 rows), column slabs (256) and measurement blocks (32), a partial
+    // last one included, so that the parallel paths run, on both sides of the threshold between
+    // the one-pass and the three-pass update.
     for (trial, (landmarks, measured, scale)) in [
         (1, 1, 1.0),
         (4, 2, 1.0),
@@ -148,6 +149,9 @@ fn frame_update_matches_dense_joseph_reference() {
         (140, 20, 1.7),
         (200, 40, 1.0),
         (200, 37, 0.5),
+        // n · m above the one-pass threshold (65 536): the three-pass update.
+        (260, 130, 1.0),
+        (260, 133, 0.6),
     ]
     .into_iter()
     .enumerate()
@@ -281,10 +285,10 @@ fn augment_matches_dense_reference() {
 fn gated_frame_matches_dense_reference_on_its_accepted_measurements() {
     // Rejected measurements leave the state alone, so a gated frame equals the dense sequential
     // update over the accepted ones, in order. Frames longer than a block of the sequential pass
-    // (32), with rejections inside the blocks.
+    // (32), with rejections inside the blocks; the last one above the one-pass threshold.
     let mut rng = Pcg64::seed_from_u64(0x6A7E);
     for (landmarks, measured, gate) in
-        [(200, 70, 400.0), (150, 100, 1500.0), (60, 45, 150.0), (200, 70, 40.0)]
+        [(200, 70, 400.0), (150, 100, 1500.0), (60, 45, 150.0), (200, 70, 40.0), (260, 140, 1500.0)]
     {
         let case = random_case(&mut rng, landmarks);
         let mut slots: Vec<usize> = (0..landmarks).collect();

@@ -23,7 +23,8 @@ type Outcome = (Vec<u64>, Vec<u64>, Vec<FrameReport>);
 
 /// A short traverse past a large map: the first frame sees most landmarks (augmenting them),
 /// the next ones re-observe a few hundred (several row chunks, column slabs and measurement
-/// blocks, some gated), then one single update (the streaming rank-2 path).
+/// blocks, some gated), then a short frame (the one-pass update) and one single update (the
+/// streaming rank-2 path).
 fn run() -> Outcome {
     let mut rng = Pcg64::seed_from_u64(0xDE7);
     let world: Vec<Vector2<f64>> = (0..LANDMARKS)
@@ -59,6 +60,14 @@ fn run() -> Outcome {
             .collect();
         reports.push(ekf.step(command, &measurements).unwrap());
     }
+    // A short frame (n · m under the one-pass threshold, the rank-80 update still parallel).
+    let short: Vec<Measurement> = (100..140)
+        .map(|k| {
+            let z = observe(truth, world[k]);
+            Measurement { id: k as u64, p_landmark_in_rover: [z.x, z.y], covariance: r }
+        })
+        .collect();
+    reports.push(ekf.update_frame(&short).unwrap());
     let z = observe(truth, world[7]);
     let outcome =
         ekf.update(&Measurement { id: 7, p_landmark_in_rover: [z.x, z.y], covariance: r }).unwrap();
@@ -79,7 +88,8 @@ fn results_are_bit_identical_for_one_and_two_threads_and_across_reruns() {
     let two = run_with_threads(2);
     let again = run_with_threads(2);
     let three = run_with_threads(3);
-    assert!(one.2.iter().skip(1).all(|r| r.accepted > 200), "frames re-observe the map");
+    assert!(one.2[1..FRAMES].iter().all(|r| r.accepted > 200), "frames re-observe the map");
+    assert!(one.2[FRAMES].accepted > 30, "the short frame updates");
     for (label, other) in [("2 threads", &two), ("2 threads again", &again), ("3 threads", &three)]
     {
         assert!(one.0 == other.0, "mean differs with {label}");
