@@ -2,15 +2,16 @@
 //! accepted measurement), σ = ±1, over the whole active block, keeping `P` exactly symmetric,
 //! spread over rayon's pool.
 //!
-//! Exact symmetry: for a large rank the lower triangle (with the diagonal tiles) is computed,
-//! in column slabs of [`TILE`] columns, by one matrix multiply per slab, and the upper triangle
-//! is then copied from it (a second pass, also in column slabs). For a small rank every entry
+//! Exact symmetry: for a large rank the lower triangle (with the diagonal blocks) is computed
+//! by recursive blocking ([`lower_blocks`]: off-diagonal blocks as matrix multiplies of 512
+//! columns, diagonal leaves of at most [`TILE`]), and the upper triangle is then copied from it
+//! (a second pass, in column slabs, 8×8 blocks at a time). For a small rank every entry
 //! is computed by the streaming loop, and element (i, j) is `P_ij + σ Σ_k W_ik W_jk` while
 //! (j, i) is `P_ji + σ Σ_k W_jk W_ik`: the products are equal (multiplication commutes) and are
 //! summed in the same k order, so the two are bit-identical when `P_ij = P_ji`. Tests assert
 //! exact symmetry, including at the benchmark's size.
 //!
-//! Determinism: the work is cut into pieces (column slabs, column chunks) whose bounds depend on
+//! Determinism: the work is cut into pieces (blocks, column slabs and chunks) whose bounds depend on
 //! `n` and `r` only, and every piece is computed by the same sequential code whichever thread
 //! runs it, so the result is bit-identical for any number of threads.
 //!
