@@ -11,9 +11,9 @@
 //! summed in the same k order, so the two are bit-identical when `P_ij = P_ji`. Tests assert
 //! exact symmetry, including at the benchmark's size.
 //!
-//! Determinism: the work is cut into pieces (blocks, column slabs and chunks) whose bounds depend on
-//! `n` and `r` only, and every piece is computed by the same sequential code whichever thread
-//! runs it, so the result is bit-identical for any number of threads.
+//! Determinism: the work is cut into pieces (blocks, column slabs and chunks) whose bounds
+//! depend on `n` and `r` only, and every piece is computed by the same sequential code
+//! whichever thread runs it, so the result is bit-identical for any number of threads.
 //!
 //! Cost: r·n² flops (only the lower triangle is multiplied) plus one read and write of P for
 //! the multiply and one for the mirror copy.
