@@ -82,8 +82,8 @@
 //! 2. Every row of W and of the mean update, in independent chunks of rows: O(n·m²) flops, most
 //!    of them as matrix multiplies (blocks of measurements).
 //! 3. `P += σ W Wᵀ`: the lower triangle by recursive blocking (off-diagonal blocks as large
-//!    matrix multiplies, the two halves in parallel), then copied onto the upper triangle, so P
-//!    stays exactly symmetric: ≈ 2·m·n² flops.
+//!    matrix multiplies, the two halves in parallel), each tile copied onto the upper triangle
+//!    while in cache, so P stays exactly symmetric: ≈ 2·m·n² flops.
 //!
 //! The pieces of work depend only on n and m, and each is computed by the same sequential code
 //! whichever thread runs it: the results are bit-identical for any number of threads

@@ -3,10 +3,11 @@
 //! spread over rayon's pool.
 //!
 //! Exact symmetry: for a large rank the lower triangle (with the diagonal blocks) is computed
-//! by recursive blocking ([`lower_blocks`]: off-diagonal blocks as matrix multiplies of 512
-//! columns, diagonal leaves of at most [`TILE`]), and the upper triangle is then copied from it
-//! (a second pass, in column slabs, 8×8 blocks at a time). For a small rank every entry
-//! is computed by the streaming loop, and element (i, j) is `P_ij + σ Σ_k W_ik W_jk` while
+//! by recursive blocking ([`lower_blocks`]: off-diagonal blocks as matrix multiplies of 512 ×
+//! [`TILE`], diagonal leaves of at most [`TILE`]), and each tile of the lower triangle is copied
+//! transposed onto the upper one right after its multiply, while it is in cache. For a small
+//! rank every entry is computed by the streaming loop, and element (i, j) is
+//! `P_ij + σ Σ_k W_ik W_jk` while
 //! (j, i) is `P_ji + σ Σ_k W_jk W_ik`: the products are equal (multiplication commutes) and are
 //! summed in the same k order, so the two are bit-identical when `P_ij = P_ji`. Tests assert
 //! exact symmetry, including at the benchmark's size.
@@ -16,7 +17,7 @@
 //! whichever thread runs it, so the result is bit-identical for any number of threads.
 //!
 //! Cost: r·n² flops (only the lower triangle is multiplied) plus one read and write of P for
-//! the multiply and one for the mirror copy.
+//! the multiply and one write for the mirrored copy.
 
 use nalgebra::storage::{Storage, StorageMut};
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Dyn, Matrix};
@@ -27,9 +28,6 @@ use rayon::prelude::*;
 const TILE: usize = 256;
 /// Columns per piece of an off-diagonal block of the recursion.
 const OFF_DIAGONAL_COLUMNS: usize = 512;
-/// Rows per block of the mirror copy: the source columns it reads (64 cache lines) stay in L1
-/// while the destination columns of the slab are written.
-const COPY_ROWS: usize = 64;
 /// Ranks up to this use the streaming loop (nalgebra's gemm only switches to `matrixmultiply`
 /// above 5 columns, and its fallback is slower than one fused pass).
 const STREAMING_MAX_RANK: usize = 4;
@@ -58,17 +56,16 @@ pub(crate) fn add_symmetric_rank_k(
         return;
     }
     lower_blocks(data, ld, (0, n), w_rows, r, sign, n >= PARALLEL_MIN_N);
-    mirror_lower_to_upper(data, ld, n);
 }
 
-/// The lower triangle and the diagonal blocks of columns `c0..c1` (rows `c0..c1`; the rows
-/// below belong to the caller's off-diagonal block), recursively: split the columns at h, add
-/// the off-diagonal block `P[h..c1, c0..h] += σ W[h..c1, :] W[c0..h, :]ᵀ` (multiplies of 512 columns) and
-/// recurse into both diagonal blocks, the two halves in parallel. Large multiplies re-read the
-/// left factor once per 1024 columns (matrixmultiply's panel) instead of once per tile, and
-/// only the leaves (at most [`TILE`] wide) compute their upper triangle in vain. `columns` holds
-/// the columns `c0..c1` of the covariance buffer (leading dimension `ld`). The splits depend on
-/// the sizes only, so the bits do not depend on the number of threads.
+/// `P[c0..c1, c0..c1] += σ W[c0..c1, :] W[c0..c1, :]ᵀ`, both triangles, recursively: split
+/// the columns at h, do the two diagonal blocks (in parallel), then the off-diagonal block
+/// `P[h..c1, c0..h]` as multiplies of at most 512 columns × [`TILE`] rows, each tile copied
+/// transposed onto `P[c0..h, h..c1]` while it is in cache. Leaves (at most [`TILE`] wide) are
+/// one multiply of the whole block and mirror their upper triangle from the lower one. Large
+/// multiplies re-read the left factor once per 512 columns instead of once per tile. `columns`
+/// holds the columns `c0..c1` of the covariance buffer (leading dimension `ld`). The splits
+/// depend on the sizes only, so the bits do not depend on the number of threads.
 #[allow(clippy::too_many_arguments)]
 fn lower_blocks(
     columns: &mut [f64],
@@ -82,32 +79,97 @@ fn lower_blocks(
     let size = c1 - c0;
     if size <= TILE {
         multiply(columns, ld, (c0, c0), (size, size), w_rows, r, sign);
+        for j in 1..size {
+            for i in 0..j {
+                columns[j * ld + c0 + i] = columns[i * ld + c0 + j];
+            }
+        }
         return;
     }
-    // The left half carries the off-diagonal block: h − c0 ≈ (1 − 1/√2)·size balances
-    // h·(size − h) + h²/2 against (size − h)²/2. Rounded to the kernel's 8 rows.
+    // h − c0 ≈ (1 − 1/√2)·size: the off-diagonal block and the left diagonal block together
+    // balance the right one. Rounded to the kernel's 8 rows.
     let h = c0 + ((size as f64 * (1.0 - std::f64::consts::FRAC_1_SQRT_2)) as usize).max(8) / 8 * 8;
     let (left, right) = columns.split_at_mut((h - c0) * ld);
-    let mut left_job = move || {
-        // The off-diagonal block in column pieces (stealable work; each piece re-reads the
-        // left factor, as matrixmultiply does per 1024 columns anyway).
-        let piece = |(p, columns): (usize, &mut [f64])| {
-            let col = c0 + p * OFF_DIAGONAL_COLUMNS;
-            multiply(columns, ld, (h, col), (c1 - h, columns.len() / ld), w_rows, r, sign);
-        };
-        if parallel {
-            left.par_chunks_mut(ld * OFF_DIAGONAL_COLUMNS).enumerate().for_each(piece);
-        } else {
-            left.chunks_mut(ld * OFF_DIAGONAL_COLUMNS).enumerate().for_each(piece);
-        }
-        lower_blocks(left, ld, (c0, h), w_rows, r, sign, parallel);
-    };
-    let mut right_job = move || lower_blocks(right, ld, (h, c1), w_rows, r, sign, parallel);
     if parallel {
-        rayon::join(left_job, right_job);
+        rayon::join(
+            || lower_blocks(left, ld, (c0, h), w_rows, r, sign, parallel),
+            || lower_blocks(right, ld, (h, c1), w_rows, r, sign, parallel),
+        );
     } else {
-        left_job();
-        right_job();
+        lower_blocks(left, ld, (c0, h), w_rows, r, sign, parallel);
+        lower_blocks(right, ld, (h, c1), w_rows, r, sign, parallel);
+    }
+    // The mirror targets: rows c0..h of the right columns, cut like the left columns into
+    // pieces, piece p holding one segment per right column.
+    let pieces = (h - c0).div_ceil(OFF_DIAGONAL_COLUMNS);
+    let mut targets: Vec<Vec<&mut [f64]>> =
+        (0..pieces).map(|_| Vec::with_capacity(c1 - h)).collect();
+    for column in right.chunks_mut(ld) {
+        for (target, segment) in
+            targets.iter_mut().zip(column[c0..h].chunks_mut(OFF_DIAGONAL_COLUMNS))
+        {
+            target.push(segment);
+        }
+    }
+    let piece = |(p, (piece_columns, upper)): (usize, (&mut [f64], &mut Vec<&mut [f64]>))| {
+        let col = c0 + p * OFF_DIAGONAL_COLUMNS;
+        let width = piece_columns.len() / ld;
+        let mut row = h;
+        while row < c1 {
+            let rows = TILE.min(c1 - row);
+            multiply(piece_columns, ld, (row, col), (rows, width), w_rows, r, sign);
+            transpose_into(
+                piece_columns,
+                ld,
+                (row, rows),
+                width,
+                &mut upper[row - h..row - h + rows],
+            );
+            row += rows;
+        }
+    };
+    let left_pieces = left.chunks_mut(ld * OFF_DIAGONAL_COLUMNS);
+    if parallel {
+        left.par_chunks_mut(ld * OFF_DIAGONAL_COLUMNS)
+            .zip(targets.par_iter_mut())
+            .enumerate()
+            .for_each(piece);
+    } else {
+        left_pieces.zip(targets.iter_mut()).enumerate().for_each(piece);
+    }
+}
+
+/// `dst[a][b] = src[b·ld + row + a]` for a < rows, b < width: the tile at rows `row..` of the
+/// columns in `src`, transposed into `rows` destination segments, 8×8 blocks at a time
+/// (contiguous reads and writes).
+fn transpose_into(
+    src: &[f64],
+    ld: usize,
+    (row, rows): (usize, usize),
+    width: usize,
+    dst: &mut [&mut [f64]],
+) {
+    for a0 in (0..rows).step_by(8) {
+        for b0 in (0..width).step_by(8) {
+            if a0 + 8 <= rows && b0 + 8 <= width {
+                let mut tile = [[0.0f64; 8]; 8];
+                for (b, t) in tile.iter_mut().enumerate() {
+                    let start = (b0 + b) * ld + row + a0;
+                    t.copy_from_slice(&src[start..start + 8]);
+                }
+                for (a, d) in dst[a0..a0 + 8].iter_mut().enumerate() {
+                    for (x, t) in d[b0..b0 + 8].iter_mut().zip(&tile) {
+                        *x = t[a];
+                    }
+                }
+            } else {
+                for (a, d) in dst.iter_mut().enumerate().take((a0 + 8).min(rows)).skip(a0) {
+                    for (b, x) in d.iter_mut().enumerate().take((b0 + 8).min(width)).skip(b0) {
+                        *x = src[b * ld + row + a];
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -156,65 +218,6 @@ pub(crate) fn gemm_accumulate<SY, SA, SB>(
                 y[(i, j)] += a[(i, p)] * bpj;
             }
         }
-    }
-}
-
-/// Copies the strict lower triangle onto the strict upper one (`P_ij ← P_ji`, i < j). Each
-/// column is split at its diagonal: the upper parts are written (slab by slab in parallel), the
-/// lower parts only read.
-fn mirror_lower_to_upper(data: &mut [f64], ld: usize, n: usize) {
-    let (mut uppers, lowers): (Vec<&mut [f64]>, Vec<&[f64]>) = data
-        .chunks_mut(ld)
-        .enumerate()
-        .map(|(j, column)| {
-            let (upper, lower) = column[..n].split_at_mut(j);
-            (upper, &*lower)
-        })
-        .unzip();
-    // lowers[i][d] = P[i + d, i]; uppers[j][i] = P[i, j] for i < j.
-    let lowers = &lowers;
-    let slab = |(t, columns): (usize, &mut [&mut [f64]])| {
-        let j0 = t * TILE;
-        let j_end = j0 + columns.len();
-        let mut ib = 0;
-        while ib < j_end {
-            let ie = (ib + COPY_ROWS).min(j_end);
-            for (g, group) in columns.chunks_mut(8).enumerate() {
-                let js = j0 + 8 * g;
-                let mut i0 = ib;
-                while i0 < ie.min(js + group.len()) {
-                    if group.len() == 8 && i0 + 8 <= ie.min(js) {
-                        // A full 8×8 block above the diagonal: eight contiguous reads, eight
-                        // contiguous writes.
-                        let mut tile = [[0.0f64; 8]; 8];
-                        for (a, row) in tile.iter_mut().enumerate() {
-                            let i = i0 + a;
-                            row.copy_from_slice(&lowers[i][js - i..js - i + 8]);
-                        }
-                        for (b, upper) in group.iter_mut().enumerate() {
-                            for (dst, row) in upper[i0..i0 + 8].iter_mut().zip(&tile) {
-                                *dst = row[b];
-                            }
-                        }
-                    } else {
-                        for (b, upper) in group.iter_mut().enumerate() {
-                            let j = js + b;
-                            let end = (i0 + 8).min(ie).min(j);
-                            for i in i0..end {
-                                upper[i] = lowers[i][j - i];
-                            }
-                        }
-                    }
-                    i0 += 8;
-                }
-            }
-            ib = ie;
-        }
-    };
-    if n < PARALLEL_MIN_N {
-        uppers.chunks_mut(TILE).enumerate().for_each(slab);
-    } else {
-        uppers.par_chunks_mut(TILE).enumerate().for_each(slab);
     }
 }
 
