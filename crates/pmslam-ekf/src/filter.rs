@@ -4,7 +4,8 @@ use crate::EkfError;
 use crate::config::EkfConfig;
 use crate::lowrank;
 use crate::model::{self, Odometry, Pose2, wrap_angle};
-use nalgebra::{DMatrix, DMatrixView, Matrix2, Matrix3, Vector2};
+use crate::rows;
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Matrix2, Matrix3, Vector2};
 use std::collections::HashMap;
 
 /// Number of pose entries at the head of the state: x, y, heading.
@@ -29,6 +30,12 @@ const MIN_CAPACITY: usize = 32;
 /// every column start onto the same cache sets and makes the tiled passes thrash.
 const CACHE_ALIAS_STRIDE: usize = 64;
 const CAPACITY_PAD: usize = 8;
+/// Frames with `n · m` (state size × known measurements) up to this run the one-pass update
+/// ([`Ekf::update_sequential_small`]): its n × 2m factor (≤ 1 MiB) stays in cache, and the
+/// separate pass over the local rows would cost as much as it saves.
+const SMALL_FRAME: usize = 65_536;
+/// Measurements per block of the sequential pass (see `advance_later_rows`).
+const SEQUENTIAL_BLOCK: usize = 32;
 
 /// One measured landmark: its point in the rover frame and the point's covariance, as delivered
 /// by Direct Depth.
@@ -201,7 +208,9 @@ fn check_odometry(odometry: Odometry) -> Result<(), EkfError> {
 /// (amortised); [`Ekf::update_frame`] with m known measurements O(n·m²) for the small
 /// algebra plus one read and write of the covariance with a rank-2m update (≈ 2·m·n² flops,
 /// see the crate docs); [`Ekf::update`] one such pass with rank 2; [`Ekf::prune`] O(n²) when
-/// it removes something.
+/// it removes something. The O(n·m²) and O(m·n²) parts of the updates run on rayon's pool (the
+/// global one, or the one the call is `install`ed in) for states of 256 entries and more; the
+/// results are bit-identical for any number of threads.
 #[derive(Clone)]
 pub struct Ekf {
     config: EkfConfig,
@@ -213,8 +222,9 @@ pub struct Ekf {
     last_seen: Vec<u64>,
     frame: u64,
     rejected_total: u64,
-    /// Reused across updates (sized on demand, never read before written): the W factors of
-    /// a frame, column-major n × 2m; the two columns of M; the transpose of W.
+    /// Reused across updates (sized on demand, never read before written): the local rows of
+    /// W and the coefficients of the sequential pass, and the W factors of a frame (row-major
+    /// n × 2m).
     scratch: Scratch,
 }
 
@@ -238,7 +248,10 @@ impl std::fmt::Debug for Ekf {
 struct Scratch {
     w: Vec<f64>,
     m: Vec<f64>,
-    w_t: Vec<f64>,
+    y: Vec<f64>,
+    wr: Vec<f64>,
+    c: Vec<f64>,
+    w_rows: Vec<f64>,
 }
 
 impl Ekf {
@@ -530,7 +543,7 @@ impl Ekf {
         if self.slot_of.contains_key(&checked.id) {
             return Err(EkfError::DuplicateLandmark { id: checked.id });
         }
-        self.augment_checked(&checked)
+        self.augment_checked(&[checked])
     }
 
     /// The new landmark's mean and covariance block, or an error if they are not finite.
@@ -552,32 +565,65 @@ impl Ekf {
         }
     }
 
-    fn augment_checked(&mut self, m: &CheckedMeasurement) -> Result<(), EkfError> {
-        let (p_world, p_ll) = self.augment_prepare(m)?;
+    /// Augments the landmarks of `ms` (distinct ids not in the map), in order: the same values
+    /// as augmenting them one by one, but the covariance's new rows are written column by
+    /// column (one contiguous run per column) instead of one strided row per landmark. Nothing
+    /// changes if one of them fails [`Ekf::augment_prepare`].
+    fn augment_checked(&mut self, ms: &[CheckedMeasurement]) -> Result<(), EkfError> {
         let pose = self.world_from_rover();
-        let (g_pose, _) = model::landmark_in_world_jacobians(pose, m.z);
-        let n = self.mean.len();
-        self.reserve(n + LANDMARK_DIM);
-        let a = n;
-        for j in 0..n {
-            let column =
-                nalgebra::Vector3::new(self.cov[(0, j)], self.cov[(1, j)], self.cov[(2, j)]);
-            let row = g_pose * column;
-            for r in 0..LANDMARK_DIM {
-                self.cov[(a + r, j)] = row[r];
-                self.cov[(j, a + r)] = row[r];
+        let mut new = Vec::with_capacity(ms.len());
+        for m in ms {
+            let (p_world, p_ll) = self.augment_prepare(m)?;
+            let (g_pose, _) = model::landmark_in_world_jacobians(pose, m.z);
+            new.push((p_world, p_ll, g_pose));
+        }
+        let n0 = self.mean.len();
+        let n1 = n0 + LANDMARK_DIM * ms.len();
+        self.reserve(n1);
+        let ld = self.cov.nrows();
+        let data = self.cov.as_mut_slice();
+        // P_lj = G_x P_xj for the old columns j: the new rows, one run per column.
+        for j in 0..n0 {
+            let column = &mut data[j * ld..j * ld + n1];
+            let pose_rows = nalgebra::Vector3::new(column[0], column[1], column[2]);
+            for (k, (_, _, g_pose)) in new.iter().enumerate() {
+                let row = g_pose * pose_rows;
+                column[n0 + LANDMARK_DIM * k] = row[0];
+                column[n0 + LANDMARK_DIM * k + 1] = row[1];
             }
         }
-        let off = 0.5 * (p_ll[(0, 1)] + p_ll[(1, 0)]);
-        self.cov[(a, a)] = p_ll[(0, 0)];
-        self.cov[(a + 1, a + 1)] = p_ll[(1, 1)];
-        self.cov[(a, a + 1)] = off;
-        self.cov[(a + 1, a)] = off;
-        self.mean.push(p_world.x);
-        self.mean.push(p_world.y);
-        self.slot_of.insert(m.id, self.ids.len());
-        self.ids.push(m.id);
-        self.last_seen.push(self.frame);
+        // Their mirror P_jl, the new columns' old rows.
+        for j in 0..n0 {
+            for a in n0..n1 {
+                data[a * ld + j] = data[j * ld + a];
+            }
+        }
+        // Between new landmarks (each against the earlier ones, through the pose rows of their
+        // columns, as one-by-one augments do), and each one's own block.
+        for (k, (_, p_ll, g_pose)) in new.iter().enumerate() {
+            let a = n0 + LANDMARK_DIM * k;
+            for j in n0..a {
+                let pose_rows =
+                    nalgebra::Vector3::new(data[j * ld], data[j * ld + 1], data[j * ld + 2]);
+                let row = g_pose * pose_rows;
+                for r in 0..LANDMARK_DIM {
+                    data[j * ld + a + r] = row[r];
+                    data[(a + r) * ld + j] = row[r];
+                }
+            }
+            let off = 0.5 * (p_ll[(0, 1)] + p_ll[(1, 0)]);
+            data[a * ld + a] = p_ll[(0, 0)];
+            data[(a + 1) * ld + a + 1] = p_ll[(1, 1)];
+            data[(a + 1) * ld + a] = off;
+            data[a * ld + a + 1] = off;
+        }
+        for (m, (p_world, _, _)) in ms.iter().zip(&new) {
+            self.mean.push(p_world.x);
+            self.mean.push(p_world.y);
+            self.slot_of.insert(m.id, self.ids.len());
+            self.ids.push(m.id);
+            self.last_seen.push(self.frame);
+        }
         Ok(())
     }
 
@@ -628,11 +674,25 @@ impl Ekf {
                 a..a + LANDMARK_DIM
             }))
             .collect();
-        // In-place forward compaction: every source (old index) is at or after its destination
-        // in column-major order, and later sources lie after earlier destinations.
+        // In-place forward compaction, column by column, each column as runs of consecutive
+        // kept rows: every source (old index) is at or after its destination in column-major
+        // order, and later sources lie after earlier destinations, so `copy_within` (a memmove)
+        // never overwrites a source still to be read.
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new(); // (old row, new row, length)
+        for (new_i, &old_i) in keep_entries.iter().enumerate() {
+            match runs.last_mut() {
+                Some((old, new, len)) if *old + *len == old_i && *new + *len == new_i => *len += 1,
+                _ => runs.push((old_i, new_i, 1)),
+            }
+        }
+        let ld = self.cov.nrows();
+        let data = self.cov.as_mut_slice();
         for (new_j, &old_j) in keep_entries.iter().enumerate() {
-            for (new_i, &old_i) in keep_entries.iter().enumerate() {
-                self.cov[(new_i, new_j)] = self.cov[(old_i, old_j)];
+            for &(old_i, new_i, len) in &runs {
+                let (src, dst) = (old_j * ld + old_i, new_j * ld + new_i);
+                if src != dst {
+                    data.copy_within(src..src + len, dst);
+                }
             }
         }
         for (new_i, &old_i) in keep_entries.iter().enumerate() {
@@ -701,22 +761,19 @@ impl Ekf {
         };
         let unknown: Vec<CheckedMeasurement> =
             checked.into_iter().filter(|m| !self.slot_of.contains_key(&m.id)).collect();
-        for m in &unknown {
-            // Checked above; within the input limits it cannot fail after the update.
-            self.augment_checked(m)?;
-            report.augmented += 1;
-        }
+        // Checked above; within the input limits it cannot fail after the update.
+        self.augment_checked(&unknown)?;
+        report.augmented += unknown.len();
         report.pruned = self.prune();
         report.position_std = self.position_std();
         Ok(report)
     }
 
-    /// The sequential update of known measurements `(slot, measurement)`, with the covariance
-    /// update deferred to one pass at the end. Returns `(nis, accepted)` per measurement.
-    ///
-    /// The algebra (the Joseph form as `P + σ W Wᵀ`, and the deferred per-frame application)
-    /// is derived in the crate docs, section "The covariance update".
-    fn update_sequential(
+    /// [`Ekf::update_sequential`] for small frames (`n · m` up to [`SMALL_FRAME`]): the
+    /// recurrence for M and W over all n rows at once, measurement by measurement (W, n × 2m,
+    /// stays in cache), and the rank-2m update at the end. No separate pass over the local
+    /// rows, no threads.
+    fn update_sequential_small(
         &mut self,
         known: &[(usize, CheckedMeasurement)],
         gain_scale: f64,
@@ -813,19 +870,286 @@ impl Ekf {
         }
         if used > 0 && sign != 0.0 {
             let r = LANDMARK_DIM * used;
-            lowrank::add_symmetric_rank_k(
-                &mut self.cov,
-                n,
-                &scratch.w[..r * n],
-                r,
-                sign,
-                &mut scratch.w_t,
-            );
+            // The rank-r kernel takes W row by row.
+            scratch.w_rows.resize(r * n, 0.0);
+            for (i, row) in scratch.w_rows[..r * n].chunks_exact_mut(r).enumerate() {
+                for (k, o) in row.iter_mut().enumerate() {
+                    *o = scratch.w[k * n + i];
+                }
+            }
+            lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_rows[..r * n], r, sign);
         }
         self.scratch = scratch;
         self.mean = mean;
         Ok(results)
     }
+
+    /// The sequential update of known measurements `(slot, measurement)`, with the covariance
+    /// update deferred to one pass at the end. Returns `(nis, accepted)` per measurement.
+    ///
+    /// The algebra (the Joseph form as `P + σ W Wᵀ`, and the deferred per-frame application)
+    /// is derived in the crate docs, section "The covariance update". Two passes: the
+    /// sequential one over the measurements needs only the rows of W at the pose and at the
+    /// landmarks still to be measured (gating, NIS, gains, and the coefficients `H_u W_q`); the
+    /// row pass ([`rows::solve`]) then computes every row of W and of the mean update, in
+    /// parallel, and [`lowrank::add_symmetric_rank_k`] applies `σ W Wᵀ`.
+    fn update_sequential(
+        &mut self,
+        known: &[(usize, CheckedMeasurement)],
+        gain_scale: f64,
+    ) -> Result<Vec<(f64, bool)>, EkfError> {
+        let n = self.mean.len();
+        if n * known.len() <= SMALL_FRAME {
+            return self.update_sequential_small(known, gain_scale);
+        }
+        let ld = self.cov.nrows();
+        // Eq. above: σ W Wᵀ with W scaled by sqrt|s² − 2s|.
+        let joseph_coefficient = gain_scale * gain_scale - 2.0 * gain_scale;
+        let sign = joseph_coefficient.signum();
+        let w_scale = joseph_coefficient.abs().sqrt();
+        let mut scratch = std::mem::take(&mut self.scratch);
+        // The sequential pass works on the "local" rows: 0..3 the pose, 3 + 2k + t landmark k
+        // of `known`. `wr` holds their rows of W (row-major, stride `ldc`), `c` the coefficients
+        // (column-major, leading dimension `ldc`: column 2u + r, entry 2q + t is C_qu[t, r]).
+        let ldc = LANDMARK_DIM * known.len();
+        let local_rows = POSE_DIM + ldc;
+        scratch.wr.resize(local_rows * ldc, 0.0);
+        scratch.c.resize(ldc * ldc, 0.0);
+        let (wr, c, y) = (&mut scratch.wr, &mut scratch.c, &mut scratch.y);
+        let state_rows: Vec<usize> = (0..local_rows)
+            .map(|local| match local.checked_sub(POSE_DIM) {
+                None => local,
+                Some(l) => POSE_DIM + LANDMARK_DIM * known[l / 2].0 + l % 2,
+            })
+            .collect();
+        let state_row = |local: usize| state_rows[local];
+        let mut xr: Vec<f64> = state_rows.iter().map(|&row| self.mean[row]).collect();
+        let mut accepted: Vec<rows::Accepted> = Vec::with_capacity(known.len());
+        let mut results = Vec::with_capacity(known.len());
+        let p0 = self.cov.as_slice();
+        // Blocks of measurements: within a block the local rows of its measurements are kept up
+        // to date step by step; the rows of later measurements get the block's columns at its
+        // end, with one multiply (`advance_later_rows`).
+        let mut k0 = 0;
+        while k0 < known.len() {
+            let k1 = (k0 + SEQUENTIAL_BLOCK).min(known.len());
+            let u_start = accepted.len();
+            let block_rows_end = POSE_DIM + LANDMARK_DIM * k1;
+            for (k, (slot, measurement)) in known.iter().enumerate().take(k1).skip(k0) {
+                let a = POSE_DIM + LANDMARK_DIM * slot;
+                let used = accepted.len();
+                let la = POSE_DIM + LANDMARK_DIM * k;
+                let pose = Pose2::new(xr[0], xr[1], xr[2]);
+                let landmark = Vector2::new(xr[la], xr[la + 1]);
+                let z_hat = model::observe(pose, landmark);
+                let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
+                let columns = [0, 1, 2, a, a + 1];
+                let locals = [0, 1, 2, la, la + 1];
+                let h = [
+                    [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
+                    [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
+                ];
+                // This measurement's coefficients C_qu = σ (H W_q)ᵀ into columns 2·used, 2·used + 1
+                // (kept only if it is accepted).
+                let (c0, c1) = c[2 * used * ldc..(2 * used + 2) * ldc].split_at_mut(ldc);
+                for (qt, (e0, e1)) in c0[..2 * used].iter_mut().zip(&mut c1[..2 * used]).enumerate()
+                {
+                    let v = gather5(&locals, |l| wr[l * ldc + qt]);
+                    let [e_0, e_1] = [dot5(&h[0], v) * sign, dot5(&h[1], v) * sign];
+                    (*e0, *e1) = (e_0, e_1);
+                }
+                let (c0, c1) = (&c0[..2 * used], &c1[..2 * used]);
+                // M = P_j Hᵀ at a local row: P₀ Hᵀ plus this frame's earlier updates Σ_q W_q C_qu.
+                let m_at = |l: usize, w_row: &[f64]| -> [f64; 2] {
+                    let row = state_row(l);
+                    let v = gather5(&columns, |c| p0[c * ld + row]);
+                    let g = [dot5(&h[0], v), dot5(&h[1], v)];
+                    let (d0, d1) = dot2(w_row, c0, c1);
+                    [g[0] + d0, g[1] + d1]
+                };
+                let m5 = gather5(&locals, |l| m_at(l, &wr[l * ldc..l * ldc + 2 * used]));
+                let mut s = measurement.r;
+                for (r, hr) in h.iter().enumerate() {
+                    for t in 0..2 {
+                        s[(r, t)] += dot5(hr, gather5(&m5, |m| m[t]));
+                    }
+                }
+                let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
+                let det = s[(0, 0)] * s[(1, 1)] - off * off;
+                if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
+                    return Err(EkfError::NumericalFailure { id: measurement.id, det });
+                }
+                let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
+                let innovation = measurement.z - z_hat;
+                let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+                let is_accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
+                results.push((nis, is_accepted));
+                if !is_accepted {
+                    continue;
+                }
+                // x ← x + K ν with K = M G, G = s S⁻¹.
+                let g_nu = s_inv * innovation * gain_scale;
+                // S = L Lᵀ; W = w_scale · M L⁻ᵀ, i.e. each row w solves w Lᵀ = m.
+                let l00 = s[(0, 0)].sqrt();
+                let l10 = off / l00;
+                let l11 = (det / s[(0, 0)]).sqrt();
+                let this = rows::Accepted {
+                    columns,
+                    h,
+                    inv_l00: 1.0 / l00,
+                    l10,
+                    inv_l11: 1.0 / l11,
+                    g_nu: [g_nu.x, g_nu.y],
+                };
+                // The rows still needed: the pose and the landmarks measured later in the frame.
+                let mut update_row = |l: usize, m: [f64; 2], wr: &mut [f64]| {
+                    let first = m[0] * this.inv_l00;
+                    wr[l * ldc + 2 * used] = w_scale * first;
+                    wr[l * ldc + 2 * used + 1] = w_scale * ((m[1] - first * l10) * this.inv_l11);
+                    xr[l] += m[0] * this.g_nu[0] + m[1] * this.g_nu[1];
+                };
+                for (l, &m) in m5.iter().enumerate().take(POSE_DIM) {
+                    update_row(l, m, wr);
+                }
+                for l in la + LANDMARK_DIM..block_rows_end {
+                    let m = m_at(l, &wr[l * ldc..l * ldc + 2 * used]);
+                    update_row(l, m, wr);
+                }
+                xr[2] = wrap_angle(xr[2]);
+                accepted.push(this);
+            }
+            let later = Later { from: block_rows_end, state_rows: &state_rows };
+            advance_later_rows(
+                p0,
+                ld,
+                later,
+                &accepted,
+                u_start,
+                (wr, c, ldc),
+                w_scale,
+                &mut xr,
+                y,
+            );
+            k0 = k1;
+        }
+        if !accepted.is_empty() {
+            let r = LANDMARK_DIM * accepted.len();
+            scratch.w_rows.resize(r * n, 0.0);
+            let coefficients = rows::Coefficients { c: &scratch.c, ldc };
+            rows::solve(
+                p0,
+                ld,
+                &accepted,
+                coefficients,
+                w_scale,
+                &mut self.mean,
+                &mut scratch.w_rows[..r * n],
+            );
+            self.mean[2] = wrap_angle(self.mean[2]);
+            if sign != 0.0 {
+                lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_rows[..r * n], r, sign);
+            }
+        }
+        self.scratch = scratch;
+        Ok(results)
+    }
+}
+
+/// The local rows from which [`advance_later_rows`] works, and the state row of every local row.
+#[derive(Clone, Copy)]
+struct Later<'a> {
+    from: usize,
+    state_rows: &'a [usize],
+}
+
+/// At the end of a block of the sequential pass: the local rows of the later measurements
+/// (`later.from..`) get W's columns of the block's accepted measurements (`u_start..`) and the
+/// block's mean increments, by the recurrence of [`rows`]: `P₀ Hᵀ`, plus the earlier blocks as
+/// one multiply, plus the block itself in order. `wr` (row-major, stride `ldc`) already holds
+/// their columns before `u_start`; `c` holds the coefficients; `y` is a work buffer.
+#[allow(clippy::too_many_arguments)]
+fn advance_later_rows(
+    p0: &[f64],
+    ld: usize,
+    later: Later<'_>,
+    accepted: &[rows::Accepted],
+    u_start: usize,
+    (wr, c, ldc): (&mut [f64], &[f64], usize),
+    w_scale: f64,
+    xr: &mut [f64],
+    y: &mut Vec<f64>,
+) {
+    let from = later.from;
+    let count = xr.len().saturating_sub(from);
+    let block = accepted.get(u_start..).unwrap_or_default();
+    if count == 0 || block.is_empty() || ldc == 0 {
+        return;
+    }
+    let width = LANDMARK_DIM * block.len();
+    y.resize(count * width, 0.0);
+    // Column-major count × width: column 2j + t is M_{u_start + j}[:, t].
+    let y = &mut y[..count * width];
+    for (j, acc) in block.iter().enumerate() {
+        for (t, hr) in acc.h.iter().enumerate() {
+            let column = &mut y[(2 * j + t) * count..(2 * j + t + 1) * count];
+            for (o, &row) in column.iter_mut().zip(&later.state_rows[from..]) {
+                *o = dot5(hr, gather5(&acc.columns, |c| p0[c * ld + row]));
+            }
+        }
+    }
+    if u_start > 0 {
+        let done = 2 * u_start;
+        let a = DMatrixView::from_slice_with_strides(&wr[from * ldc..], count, done, ldc, 1);
+        let b = DMatrixView::from_slice_with_strides(&c[done * ldc..], done, width, 1, ldc);
+        lowrank::gemm_accumulate(&mut DMatrixViewMut::from_slice(y, count, width), 1.0, &a, &b);
+    }
+    let rows = wr[from * ldc..].chunks_exact_mut(ldc).zip(&mut xr[from..]);
+    for (i, (w_row, x)) in rows.enumerate() {
+        for (j, acc) in block.iter().enumerate() {
+            let u = u_start + j;
+            let (mut m0, mut m1) = (y[2 * j * count + i], y[(2 * j + 1) * count + i]);
+            for q in u_start..u {
+                let (x0, x1) = (w_row[2 * q], w_row[2 * q + 1]);
+                m0 += x0 * c[2 * u * ldc + 2 * q] + x1 * c[2 * u * ldc + 2 * q + 1];
+                m1 += x0 * c[(2 * u + 1) * ldc + 2 * q] + x1 * c[(2 * u + 1) * ldc + 2 * q + 1];
+            }
+            *x += m0 * acc.g_nu[0] + m1 * acc.g_nu[1];
+            let first = m0 * acc.inv_l00;
+            w_row[2 * u] = w_scale * first;
+            w_row[2 * u + 1] = w_scale * ((m1 - first * acc.l10) * acc.inv_l11);
+        }
+    }
+}
+
+/// `[f(x₀), …, f(x₄)]`, spelled out (`<[T; 5]>::map` was not inlined in the hot loops).
+#[inline(always)]
+fn gather5<T: Copy, U>(x: &[T; 5], f: impl Fn(T) -> U) -> [U; 5] {
+    [f(x[0]), f(x[1]), f(x[2]), f(x[3]), f(x[4])]
+}
+
+/// `h · v` for the 5 non-zero columns of a measurement Jacobian row.
+#[inline]
+fn dot5(h: &[f64; 5], v: [f64; 5]) -> f64 {
+    h[0] * v[0] + h[1] * v[1] + h[2] * v[2] + h[3] * v[3] + h[4] * v[4]
+}
+
+/// `(w · c0, w · c1)` over equal lengths, with four partial sums per product in a fixed order.
+fn dot2(w: &[f64], c0: &[f64], c1: &[f64]) -> (f64, f64) {
+    let (mut a, mut b) = ([0.0f64; 4], [0.0f64; 4]);
+    let lanes = w.chunks_exact(4).zip(c0.chunks_exact(4)).zip(c1.chunks_exact(4));
+    for ((x, y0), y1) in lanes {
+        for l in 0..4 {
+            a[l] += x[l] * y0[l];
+            b[l] += x[l] * y1[l];
+        }
+    }
+    let tail = w.len() / 4 * 4;
+    let (mut ta, mut tb) = (0.0, 0.0);
+    for ((&x, &y0), &y1) in w[tail..].iter().zip(&c0[tail..]).zip(&c1[tail..]) {
+        ta += x * y0;
+        tb += x * y1;
+    }
+    (((a[0] + a[1]) + (a[2] + a[3])) + ta, ((b[0] + b[1]) + (b[2] + b[3])) + tb)
 }
 
 fn status_of(accepted: bool) -> MeasurementStatus {
@@ -879,6 +1203,40 @@ mod tests {
         assert_eq!(report.nis_normalised(), Some(1.25));
         let empty = FrameReport { nis_sum: 0.0, nis_count: 0, ..report };
         assert_eq!(empty.nis_mean(), None);
+    }
+
+    #[test]
+    fn batch_augment_equals_one_by_one_bit_for_bit() {
+        let mut ekf = Ekf::new(
+            EkfConfig::default(),
+            Pose2::new(1.0, -2.0, 0.3),
+            [[1e-2, 2e-3, 1e-3], [2e-3, 2e-2, -1e-3], [1e-3, -1e-3, 5e-3]],
+        )
+        .unwrap();
+        let m = |id: u64| {
+            let t = id as f64;
+            check_measurement(&Measurement {
+                id,
+                p_landmark_in_rover: [3.0 + 0.37 * t, -1.0 + 0.21 * t],
+                covariance: [[0.01, 0.002], [0.002, 0.02]],
+            })
+            .unwrap()
+        };
+        for id in 0..5 {
+            ekf.augment_checked(&[m(id)]).unwrap();
+            ekf.predict(Odometry::new(0.4, 0.05, 0.1)).unwrap();
+        }
+        let batch: Vec<CheckedMeasurement> = (5..17).map(m).collect();
+        let mut one_by_one = ekf.clone();
+        ekf.augment_checked(&batch).unwrap();
+        for x in &batch {
+            one_by_one.augment_checked(std::slice::from_ref(x)).unwrap();
+        }
+        assert_eq!(ekf.ids, one_by_one.ids);
+        let bits = |e: &Ekf| -> Vec<u64> {
+            e.mean.iter().chain(e.covariance().iter()).map(|v| v.to_bits()).collect()
+        };
+        assert_eq!(bits(&ekf), bits(&one_by_one));
     }
 
     #[test]
