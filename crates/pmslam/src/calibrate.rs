@@ -41,16 +41,8 @@ pub fn samples(records: &[FrameRecord]) -> Vec<Sample> {
 pub fn evaluate(model: &CostModel, samples: &[Sample]) -> Fit {
     let modelled: Vec<f64> = samples.iter().map(|(t, _)| model.time_s(t)).collect();
     let measured: Vec<f64> = samples.iter().map(|(_, m)| *m).collect();
-    let mut rel: Vec<f64> =
-        modelled.iter().zip(&measured).map(|(p, m)| (p / m - 1.0).abs()).collect();
-    rel.sort_by(f64::total_cmp);
-    let median = if rel.is_empty() {
-        f64::NAN
-    } else if rel.len() % 2 == 1 {
-        rel[rel.len() / 2]
-    } else {
-        0.5 * (rel[rel.len() / 2 - 1] + rel[rel.len() / 2])
-    };
+    let rel: Vec<f64> = modelled.iter().zip(&measured).map(|(p, m)| (p / m - 1.0).abs()).collect();
+    let median = crate::signals::median(rel).unwrap_or(f64::NAN);
     let total: f64 = measured.iter().sum();
     Fit {
         frames: samples.len(),
