@@ -351,7 +351,6 @@ impl SurfDescriptor {
     /// bins). [`DescriptorParams::exact_sampling`] `= false` rounds the cells.
     #[must_use]
     pub fn descriptor(&self, integral: &IntegralImage, kp: &Keypoint, angle: f32) -> Descriptor {
-        const CELLS: usize = SAMPLES + 1;
         if integral.width() == 0 || integral.height() == 0 {
             return Descriptor {
                 values: [0.0; DESCRIPTOR_LEN],
@@ -361,34 +360,9 @@ impl SurfDescriptor {
         let s = kp.scale;
         let (sin, cos) = angle.sin_cos();
         let half = s / 2.0;
-        let (w, h) = (integral.width(), integral.height());
         let mut cell = [[0.0f32; CELLS]; CELLS];
         if self.params.exact_sampling {
-            for (b, row) in cell.iter_mut().enumerate() {
-                let ov = (b as f32 - SAMPLES as f32 / 2.0) * s;
-                // Structure of arrays so the position arithmetic vectorises; the four box
-                // corners of a cell share two column and two row interpolations.
-                let mut cols = [[(0usize, 0.0f32); 2]; CELLS];
-                let mut rows = [[(0usize, 0.0f32); 2]; CELLS];
-                for (a, (cc, rr)) in cols.iter_mut().zip(rows.iter_mut()).enumerate() {
-                    let ou = (a as f32 - SAMPLES as f32 / 2.0) * s;
-                    let cx = kp.x + cos * ou - sin * ov;
-                    let cy = kp.y + sin * ou + cos * ov;
-                    *cc = [Corner::axis(cx - half, w), Corner::axis(cx + half, w)];
-                    *rr = [Corner::axis(cy - half, h), Corner::axis(cy + half, h)];
-                }
-                for ((c, cc), rr) in row.iter_mut().zip(&cols).zip(&rows) {
-                    let at = |x: (usize, f32), y: (usize, f32)| {
-                        Corner::from_cell(integral, x.0, x.1, y.0, y.1)
-                    };
-                    *c = Corner::combine(&[
-                        (at(cc[1], rr[1]), 1),
-                        (at(cc[0], rr[1]), -1),
-                        (at(cc[1], rr[0]), -1),
-                        (at(cc[0], rr[0]), 1),
-                    ]);
-                }
-            }
+            exact_cells(integral, kp, s, sin, cos, half, &mut cell);
         } else {
             // Bay et al.: whole-pixel cells of side round(s) at rounded positions.
             let side = (s.round() as isize).max(1);
@@ -439,6 +413,133 @@ impl SurfDescriptor {
             values.iter_mut().for_each(|v| *v /= norm);
         }
         Descriptor { values, laplacian_positive: kp.laplacian_positive }
+    }
+}
+
+/// Cells of the descriptor lattice (per side).
+const CELLS: usize = SAMPLES + 1;
+/// Box edges of one row of cells along one axis: the low edges, then the high ones.
+const EDGES: usize = 2 * CELLS;
+
+/// [`Corner::axis`] on each of `edges`, the index scaled by `scale` (1 for columns, the
+/// table stride for rows): a loop the compiler vectorises.
+#[inline(always)]
+fn axis_batch(
+    edges: &[f32; EDGES],
+    n: usize,
+    scale: usize,
+    index: &mut [usize; EDGES],
+    frac: &mut [f32; EDGES],
+) {
+    let mut ints = [0i32; EDGES];
+    if n >= 1 << 23 {
+        // Beyond the exact range of the bit trick below (no such frames in practice).
+        for ((&e, i), f) in edges.iter().zip(ints.iter_mut()).zip(frac.iter_mut()) {
+            let (k, fr) = Corner::axis(e, n);
+            *i = k as i32;
+            *f = fr;
+        }
+    } else {
+        let nf = n as f32;
+        let last = (n - 1) as i32;
+        for ((e, i), f) in edges.iter().zip(ints.iter_mut()).zip(frac.iter_mut()) {
+            // Exactly `Corner::axis`: `e + 0.5` is never -0, so the comparisons equal max/min
+            // (NaN included: it becomes 0).
+            let u = e + 0.5;
+            let u = if u > 0.0 { u } else { 0.0 };
+            let u = if u < nf { u } else { nf };
+            // Truncation of 0 <= u < 2^23 without the (scalar) saturating cast: u + 2^23 is
+            // u rounded to an integer, exactly, in the low mantissa bits; one less when that
+            // rounded up.
+            let t = u + MAGIC;
+            let k = (t.to_bits() as i32 - MAGIC_BITS) - i32::from(t - MAGIC > u);
+            let k = if k < last { k } else { last };
+            *i = k;
+            *f = u - k as f32;
+        }
+    }
+    for (o, &k) in index.iter_mut().zip(&ints) {
+        *o = k as usize * scale;
+    }
+}
+
+/// 2^23: `u + MAGIC` rounds `0 <= u < 2^23` to an integer.
+const MAGIC: f32 = 8_388_608.0;
+/// The bits of [`MAGIC`].
+const MAGIC_BITS: i32 = 0x4B00_0000;
+
+/// A box corner (as `Corner::from_cell`) at table index `k` with fractions `fu`, `fv`.
+#[inline(always)]
+fn corner_at(d: &[u32], stride: usize, k: usize, fu: f32, fv: f32) -> (u32, f32) {
+    let (top, bottom) = (&d[k..k + 2], &d[k + stride..k + stride + 2]);
+    let (a, b, c, e) = (top[0], top[1], bottom[0], bottom[1]);
+    let db = b.wrapping_sub(a) as i32 as f32;
+    let dc = c.wrapping_sub(a) as i32 as f32;
+    let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;
+    (a, fu * db + fv * dc + fu * fv * de)
+}
+
+/// The 21x21 exact (bilinear integral-image) cells of the descriptor window, as the loop of
+/// [`SurfDescriptor::descriptor`] computed them one by one: same operations in the same
+/// order, batched by stage per row of cells (positions, axis interpolations, corners).
+#[allow(clippy::too_many_arguments)]
+fn exact_cells(
+    integral: &IntegralImage,
+    kp: &Keypoint,
+    s: f32,
+    sin: f32,
+    cos: f32,
+    half: f32,
+    cell: &mut [[f32; CELLS]; CELLS],
+) {
+    let (w, h) = (integral.width(), integral.height());
+    let stride = integral.stride();
+    let d = integral.data();
+    let off: [f32; CELLS] = std::array::from_fn(|a| (a as f32 - SAMPLES as f32 / 2.0) * s);
+    // cx = kp.x + cos ou - sin ov, cy = kp.y + sin ou + cos ov, evaluated left to right.
+    let px: [f32; CELLS] = std::array::from_fn(|a| kp.x + cos * off[a]);
+    let py: [f32; CELLS] = std::array::from_fn(|a| kp.y + sin * off[a]);
+    for (row, &ov) in cell.iter_mut().zip(&off) {
+        let (sv, cv) = (sin * ov, cos * ov);
+        let mut ex = [0.0f32; EDGES];
+        let mut ey = [0.0f32; EDGES];
+        {
+            let (ex0, ex1) = ex.split_at_mut(CELLS);
+            let (ey0, ey1) = ey.split_at_mut(CELLS);
+            for ((((e0, e1), f0), f1), (&qx, &qy)) in ex0
+                .iter_mut()
+                .zip(ex1.iter_mut())
+                .zip(ey0.iter_mut())
+                .zip(ey1.iter_mut())
+                .zip(px.iter().zip(&py))
+            {
+                let cx = qx - sv;
+                let cy = qy + cv;
+                *e0 = cx - half;
+                *e1 = cx + half;
+                *f0 = cy - half;
+                *f1 = cy + half;
+            }
+        }
+        let mut ix = [0usize; EDGES];
+        let mut fx = [0.0f32; EDGES];
+        let mut iy = [0usize; EDGES];
+        let mut fy = [0.0f32; EDGES];
+        axis_batch(&ex, w, 1, &mut ix, &mut fx);
+        axis_batch(&ey, h, stride, &mut iy, &mut fy);
+        // The four corners of each cell, combined as `Corner::combine` with weights
+        // +1, -1, -1, +1.
+        for (a, out) in row.iter_mut().enumerate() {
+            let (x0, x1, u0, u1) = (ix[a], ix[CELLS + a], fx[a], fx[CELLS + a]);
+            let (y0, y1, v0, v1) = (iy[a], iy[CELLS + a], fy[a], fy[CELLS + a]);
+            let (b11, f11) = corner_at(d, stride, y1 + x1, u1, v1);
+            let (b01, f01) = corner_at(d, stride, y1 + x0, u0, v1);
+            let (b10, f10) = corner_at(d, stride, y0 + x1, u1, v0);
+            let (b00, f00) = corner_at(d, stride, y0 + x0, u0, v0);
+            let base = b11.wrapping_sub(b01).wrapping_sub(b10).wrapping_add(b00);
+            let frac = 0.0 + f11 - f01 - f10 + f00;
+            *out = base as i32 as f32 + frac;
+        }
     }
 }
 
