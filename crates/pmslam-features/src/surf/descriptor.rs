@@ -665,6 +665,25 @@ mod tests {
     use super::*;
 
     #[test]
+    fn batched_axis_equals_corner_axis_bit_for_bit() {
+        let mut es: Vec<f32> = (-600..=600).map(|k| k as f32 / 37.0).collect();
+        es.extend([-0.5, -0.0, 0.0, 0.5, 6.5, 4.5, 6.499_999, f32::NAN, 1e30, -1e30]);
+        es.extend([f32::INFINITY, f32::NEG_INFINITY, 3.5 - f32::EPSILON * 4.0, 2.500_001]);
+        for n in [1usize, 5, 7, 512] {
+            for chunk in es.chunks(EDGES) {
+                let mut e = [0.0f32; EDGES];
+                e[..chunk.len()].copy_from_slice(chunk);
+                let (mut idx, mut frac) = ([0usize; EDGES], [0.0f32; EDGES]);
+                axis_batch(&e, n, 3, &mut idx, &mut frac);
+                for k in 0..EDGES {
+                    let (i, f) = Corner::axis(e[k], n);
+                    assert_eq!((idx[k], frac[k].to_bits()), (3 * i, f.to_bits()), "{} {n}", e[k]);
+                }
+            }
+        }
+    }
+
+    #[test]
     fn fast_atan2_agrees_with_std() {
         // Tolerance 2e-5 rad: the polynomial's stated error plus f32 rounding.
         let mut worst = 0.0f32;

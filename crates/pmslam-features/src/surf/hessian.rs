@@ -475,8 +475,7 @@ fn det_at(integral: &IntegralImage, x: f64, y: f64, side: f64) -> f64 {
     // Edge offsets from the centre shared by the boxes: -half, -mid, -long, -0.5 - l, -0.5,
     // and their mirrors; one axis lookup each.
     let offsets = [-half, -mid, -long, -0.5 - l, -0.5, 0.5, 0.5 + l, long, mid, half];
-    let xs: [(usize, f64); 10] = std::array::from_fn(|k| integral.axis_x(x + offsets[k]));
-    let ys: [(usize, f64); 10] = std::array::from_fn(|k| integral.axis_y(y + offsets[k]));
+    let (xs, ys) = integral.axes(&offsets.map(|o| x + o), &offsets.map(|o| y + o));
     let b = |x0: usize, y0: usize, x1: usize, y1: usize| {
         integral.box_at_nodes(xs[x0], ys[y0], xs[x1], ys[y1])
     };

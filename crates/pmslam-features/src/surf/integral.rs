@@ -16,6 +16,9 @@ pub struct IntegralImage {
     data: Vec<u32>,
 }
 
+/// Node indices and fractions along one axis (see [`IntegralImage::axes`]).
+pub(crate) type Nodes<const N: usize> = [(usize, f64); N];
+
 impl IntegralImage {
     /// An empty table (0x0); fill it with [`IntegralImage::compute`].
     #[must_use]
@@ -99,22 +102,62 @@ impl IntegralImage {
 impl IntegralImage {
     /// Node index and fraction along the x axis for the pixel-centre edge coordinate `x`
     /// (table coordinate `x + 0.5`, clamped to `[0, width]`); see [`IntegralImage::at_node`].
+    #[cfg(test)]
     #[inline]
     pub(crate) fn axis_x(&self, x: f64) -> (usize, f64) {
         Self::axis(x, self.width)
     }
 
     /// As [`IntegralImage::axis_x`] along y.
+    #[cfg(test)]
     #[inline]
     pub(crate) fn axis_y(&self, y: f64) -> (usize, f64) {
         Self::axis(y, self.height)
     }
 
+    #[cfg(test)]
     #[inline]
     fn axis(e: f64, n: usize) -> (usize, f64) {
         let u = (e + 0.5).max(0.0).min(n as f64);
         let i = (u as usize).min(n.saturating_sub(1));
         (i, u - i as f64)
+    }
+
+    /// [`IntegralImage::axis_x`] on each of `xs` and [`IntegralImage::axis_y`] on each of
+    /// `ys`, with the same results bit for bit, in a loop the compiler vectorises.
+    #[inline(always)]
+    pub(crate) fn axes<const N: usize>(
+        &self,
+        xs: &[f64; N],
+        ys: &[f64; N],
+    ) -> (Nodes<N>, Nodes<N>) {
+        (Self::axis_batch(xs, self.width), Self::axis_batch(ys, self.height))
+    }
+
+    #[inline(always)]
+    fn axis_batch<const N: usize>(es: &[f64; N], n: usize) -> Nodes<N> {
+        /// 2^52: `u + MAGIC` rounds `0 <= u < 2^52` to an integer in the low mantissa bits.
+        const MAGIC: f64 = 4_503_599_627_370_496.0;
+        const MAGIC_BITS: u64 = 0x4330_0000_0000_0000;
+        let nf = n as f64;
+        let last = n.saturating_sub(1) as f64;
+        let mut us = [0.0f64; N];
+        let mut fl = [0.0f64; N];
+        for ((&e, u_out), f_out) in es.iter().zip(us.iter_mut()).zip(fl.iter_mut()) {
+            // As `axis`: `e + 0.5` is never -0, so the comparisons equal max/min (NaN -> 0).
+            let u = e + 0.5;
+            let u = if u > 0.0 { u } else { 0.0 };
+            let u = if u < nf { u } else { nf };
+            // floor(u) (= the truncating cast for u >= 0), exactly, then the clamp to n - 1.
+            let r = (u + MAGIC) - MAGIC;
+            let r = if r > u { r - 1.0 } else { r };
+            *f_out = if r < last { r } else { last };
+            *u_out = u;
+        }
+        std::array::from_fn(|k| {
+            let i = ((fl[k] + MAGIC).to_bits() - MAGIC_BITS) as usize;
+            (i, us[k] - fl[k])
+        })
     }
 
     /// The table bilinear between nodes at `(x, y)` from [`IntegralImage::axis_x`] and
@@ -223,6 +266,24 @@ mod tests {
             }
             let got = table.box_sum_real(x0, y0, x1, y1);
             prop_assert!((got - direct).abs() < 1e-6 * (1.0 + direct), "{} vs {}", got, direct);
+        }
+    }
+
+    #[test]
+    fn batched_axes_equal_the_scalar_axis_bit_for_bit() {
+        let img = IntegralImage::from_gray(&GrayImage::new(7, 5));
+        let mut es: Vec<f64> = (-400..=400).map(|k| f64::from(k) / 37.0).collect();
+        es.extend([-0.5, -0.0, 0.0, 0.5, 6.5, 4.5, 6.499_999_999, f64::NAN, 1e300, -1e300]);
+        es.extend([f64::INFINITY, f64::NEG_INFINITY, 3.5 - f64::EPSILON, 2.5 + 1e-12]);
+        for chunk in es.chunks(4) {
+            let mut e = [0.0f64; 4];
+            e[..chunk.len()].copy_from_slice(chunk);
+            let (xs, ys) = img.axes(&e, &e);
+            for k in 0..4 {
+                let (x, y) = (img.axis_x(e[k]), img.axis_y(e[k]));
+                assert_eq!((xs[k].0, xs[k].1.to_bits()), (x.0, x.1.to_bits()), "x {}", e[k]);
+                assert_eq!((ys[k].0, ys[k].1.to_bits()), (y.0, y.1.to_bits()), "y {}", e[k]);
+            }
         }
     }
 
