@@ -471,8 +471,9 @@ const MAGIC_BITS: i32 = 0x4B00_0000;
 /// A box corner (as `Corner::from_cell`) at table index `k` with fractions `fu`, `fv`.
 #[inline(always)]
 fn corner_at(d: &[u32], stride: usize, k: usize, fu: f32, fv: f32) -> (u32, f32) {
-    let (top, bottom) = (&d[k..k + 2], &d[k + stride..k + stride + 2]);
-    let (a, b, c, e) = (top[0], top[1], bottom[0], bottom[1]);
+    // The far corner first: its bounds check is the one that fails, if any.
+    let e = d[k + stride + 1];
+    let (a, b, c) = (d[k], d[k + 1], d[k + stride]);
     let db = b.wrapping_sub(a) as i32 as f32;
     let dc = c.wrapping_sub(a) as i32 as f32;
     let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;

@@ -476,9 +476,16 @@ fn det_at(integral: &IntegralImage, x: f64, y: f64, side: f64) -> f64 {
     // and their mirrors; one axis lookup each.
     let offsets = [-half, -mid, -long, -0.5 - l, -0.5, 0.5, 0.5 + l, long, mid, half];
     let (xs, ys) = integral.axes(&offsets.map(|o| x + o), &offsets.map(|o| y + o));
-    let b = |x0: usize, y0: usize, x1: usize, y1: usize| {
+    #[inline(always)]
+    fn boxed(
+        integral: &IntegralImage,
+        xs: &[(usize, f64); 10],
+        ys: &[(usize, f64); 10],
+        (x0, y0, x1, y1): (usize, usize, usize, usize),
+    ) -> f64 {
         integral.box_at_nodes(xs[x0], ys[y0], xs[x1], ys[y1])
-    };
+    }
+    let b = |x0: usize, y0: usize, x1: usize, y1: usize| boxed(integral, &xs, &ys, (x0, y0, x1, y1));
     // Indices into `offsets`.
     const HALF: (usize, usize) = (0, 9);
     const MID: (usize, usize) = (1, 8);
