@@ -324,10 +324,11 @@ impl FastHessian {
                 let mut row_points = Vec::new();
                 let ctx = Context { integral, step, side_step, octave, max_offset, rule };
                 for m in 1..=2 {
+                    let rows = Neighbourhood::new(&views, m, j);
                     for i in lo..=hi_x {
-                        let v = views[m].at(i, j);
+                        let v = rows.centre(i);
                         if v > threshold
-                            && is_maximum(&views, m, i, j, v)
+                            && rows.is_maximum(i, v)
                             && let Some(p) = interpolate(&ctx, &views, m, i, j)
                         {
                             row_points.push(p);
@@ -341,28 +342,55 @@ impl FastHessian {
     }
 }
 
-/// `true` when `v` (layer `m` at grid `(i, j)`) exceeds its 26 neighbours; the own layer is
-/// checked first, where most candidates fail.
-#[inline]
-fn is_maximum(views: &[View<'_>; 4], m: usize, i: usize, j: usize, v: f32) -> bool {
-    let own = &views[m];
-    for jj in [j - 1, j, j + 1] {
-        for ii in [i - 1, i, i + 1] {
-            if (ii != i || jj != j) && own.at(ii, jj) >= v {
+/// Rows `j - 1, j, j + 1` of layers `m - 1, m, m + 1` (one row of the suppression): the
+/// row offsets hoisted out of the scan along `i`.
+struct Neighbourhood<'a> {
+    /// `[layer below, own layer, layer above][row]`, each starting at column 0.
+    rows: [[&'a [f32]; 3]; 3],
+    ratio: [usize; 3],
+}
+
+impl<'a> Neighbourhood<'a> {
+    fn new(views: &[View<'a>; 4], m: usize, j: usize) -> Self {
+        let layers = [&views[m - 1], &views[m], &views[m + 1]];
+        Self {
+            rows: layers.map(|v| std::array::from_fn(|r| &v.det[(j - 1 + r) * v.row..])),
+            ratio: layers.map(|v| v.ratio),
+        }
+    }
+
+    /// The own layer at `(i, j)` (as `View::at`).
+    #[inline]
+    fn centre(&self, i: usize) -> f32 {
+        self.rows[1][1][i * self.ratio[1]]
+    }
+
+    /// `true` when `v` (the own layer at `(i, j)`) exceeds its 26 neighbours; the own row
+    /// first, then the own layer, where most candidates fail.
+    #[inline]
+    fn is_maximum(&self, i: usize, v: f32) -> bool {
+        let own = &self.rows[1];
+        let r = self.ratio[1];
+        let c = i * r;
+        if own[1][c - r] >= v || own[1][c + r] >= v {
+            return false;
+        }
+        for row in [own[0], own[2]] {
+            if row[c - r] >= v || row[c] >= v || row[c + r] >= v {
                 return false;
             }
         }
-    }
-    for layer in [&views[m + 1], &views[m - 1]] {
-        for jj in [j - 1, j, j + 1] {
-            for ii in [i - 1, i, i + 1] {
-                if layer.at(ii, jj) >= v {
+        for l in [2, 0] {
+            let r = self.ratio[l];
+            let c = i * r;
+            for row in self.rows[l] {
+                if row[c - r] >= v || row[c] >= v || row[c + r] >= v {
                     return false;
                 }
             }
         }
+        true
     }
-    true
 }
 
 /// What the interpolation needs besides the neighbourhood.
@@ -485,7 +513,8 @@ fn det_at(integral: &IntegralImage, x: f64, y: f64, side: f64) -> f64 {
     ) -> f64 {
         integral.box_at_nodes(xs[x0], ys[y0], xs[x1], ys[y1])
     }
-    let b = |x0: usize, y0: usize, x1: usize, y1: usize| boxed(integral, &xs, &ys, (x0, y0, x1, y1));
+    let b =
+        |x0: usize, y0: usize, x1: usize, y1: usize| boxed(integral, &xs, &ys, (x0, y0, x1, y1));
     // Indices into `offsets`.
     const HALF: (usize, usize) = (0, 9);
     const MID: (usize, usize) = (1, 8);
