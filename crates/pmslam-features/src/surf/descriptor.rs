@@ -21,6 +21,9 @@ pub const DESCRIPTOR_WINDOW: usize = 20;
 pub const SUBREGIONS: usize = 4;
 /// Descriptor: samples per side of a sub-region (spaced `s` apart).
 pub const SAMPLES_PER_SUBREGION: usize = 5;
+// The descriptor sums index sub-regions with a mask.
+const _: () = assert!(SUBREGIONS.is_power_of_two());
+
 /// Descriptor: side of the Haar wavelets, in units of `s`.
 pub const DESCRIPTOR_HAAR_SIDE: f32 = 2.0;
 /// Descriptor: sigma of the Gaussian centred on the keypoint, in units of `s`. Bay et al.
@@ -391,14 +394,16 @@ impl SurfDescriptor {
                 let ry = c10 + c11 - c00 - c01;
                 let r = [rx, rx.abs(), ry, ry.abs()];
                 for &(b, wu) in &self.bins[u] {
-                    for (acc, x) in row_bins[b].iter_mut().zip(r) {
+                    // b < SUBREGIONS (a power of two): the mask only drops the bounds check.
+                    for (acc, x) in row_bins[b & (SUBREGIONS - 1)].iter_mut().zip(r) {
                         *acc += wu * x;
                     }
                 }
             }
             for &(bv, wv) in &self.bins[v] {
                 for (bu, rb) in row_bins.iter().enumerate() {
-                    for (acc, x) in sums[bv * SUBREGIONS + bu].iter_mut().zip(rb) {
+                    let k = (bv & (SUBREGIONS - 1)) * SUBREGIONS + bu;
+                    for (acc, x) in sums[k].iter_mut().zip(rb) {
                         *acc += wv * x;
                     }
                 }
