@@ -150,7 +150,8 @@ impl IntegralImage {
             let u = if u < nf { u } else { nf };
             // floor(u) (= the truncating cast for u >= 0), exactly, then the clamp to n - 1.
             let r = (u + MAGIC) - MAGIC;
-            let r = if r > u { r - 1.0 } else { r };
+            // One less when that rounded up (r >= 0, so r - 0 is r): branch-free.
+            let r = r - f64::from(u8::from(r > u));
             *f_out = if r < last { r } else { last };
             *u_out = u;
         }
