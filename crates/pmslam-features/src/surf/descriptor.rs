@@ -436,35 +436,37 @@ fn axis_batch(
     index: &mut [usize; EDGES],
     frac: &mut [f32; EDGES],
 ) {
-    let mut ints = [0i32; EDGES];
-    if n >= 1 << 23 {
+    if n >= 1 << 23 || u32::try_from(scale).is_err() {
         // Beyond the exact range of the bit trick below (no such frames in practice).
-        for ((&e, i), f) in edges.iter().zip(ints.iter_mut()).zip(frac.iter_mut()) {
+        for ((&e, o), f) in edges.iter().zip(index.iter_mut()).zip(frac.iter_mut()) {
             let (k, fr) = Corner::axis(e, n);
-            *i = k as i32;
+            *o = k * scale;
             *f = fr;
         }
-    } else {
-        let nf = n as f32;
-        let last = (n - 1) as i32;
-        for ((e, i), f) in edges.iter().zip(ints.iter_mut()).zip(frac.iter_mut()) {
-            // Exactly `Corner::axis`: `e + 0.5` is never -0, so the comparisons equal max/min
-            // (NaN included: it becomes 0).
-            let u = e + 0.5;
-            let u = if u > 0.0 { u } else { 0.0 };
-            let u = if u < nf { u } else { nf };
-            // Truncation of 0 <= u < 2^23 without the (scalar) saturating cast: u + 2^23 is
-            // u rounded to an integer, exactly, in the low mantissa bits; one less when that
-            // rounded up.
-            let t = u + MAGIC;
-            let k = (t.to_bits() as i32 - MAGIC_BITS) - i32::from(t - MAGIC > u);
-            let k = if k < last { k } else { last };
-            *i = k;
-            *f = u - k as f32;
-        }
+        return;
     }
+    let nf = n as f32;
+    let last = (n - 1) as i32;
+    let mut ints = [0i32; EDGES];
+    for ((e, i), f) in edges.iter().zip(ints.iter_mut()).zip(frac.iter_mut()) {
+        // Exactly `Corner::axis`: `e + 0.5` is never -0, so the comparisons equal max/min
+        // (NaN included: it becomes 0).
+        let u = e + 0.5;
+        let u = if u > 0.0 { u } else { 0.0 };
+        let u = if u < nf { u } else { nf };
+        // Truncation of 0 <= u < 2^23 without the (scalar) saturating cast: u + 2^23 is u
+        // rounded to an integer, exactly, in the low mantissa bits; one less when that
+        // rounded up.
+        let t = u + MAGIC;
+        let k = (t.to_bits() as i32 - MAGIC_BITS) - i32::from(t - MAGIC > u);
+        let k = if k < last { k } else { last };
+        *i = k;
+        *f = u - k as f32;
+    }
+    // 0 <= k < 2^23 and scale < 2^32: a 32 x 32 -> 64-bit product (vectorises on SSE2).
+    let scale = u64::from(scale as u32);
     for (o, &k) in index.iter_mut().zip(&ints) {
-        *o = k as usize * scale;
+        *o = (u64::from(k as u32) * scale) as usize;
     }
 }
 
