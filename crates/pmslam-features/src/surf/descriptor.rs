@@ -284,22 +284,23 @@ impl SurfDescriptor {
         let rows: [(usize, f32); N] = std::array::from_fn(|l| {
             Corner::axis(kp.y + (l as f32 - R as f32) * step, integral.height())
         });
-        let mut lattice = [[Corner::default(); N]; N];
-        for (row, &(iv, fv)) in lattice.iter_mut().zip(&rows) {
-            for (c, &(iu, fu)) in row.iter_mut().zip(&cols) {
-                *c = Corner::from_cell(integral, iu, fu, iv, fv);
-            }
-        }
         if self.params.orientation == OrientationMethod::GradientSum {
             // Every row of the mask sums to zero (each wavelet's rows do), so subtracting the
             // row's first node is exact and leaves box sums, small non-negative integers.
+            // Nodes are read and summed in one pass, row by row, in lattice order.
             let (mut sx, mut sy) = (0.0f64, 0.0f64);
-            for (row, mask) in lattice.iter().zip(self.gradient_mask.iter()) {
-                let base = row[0].base;
-                for (c, m) in row.iter().zip(mask) {
-                    let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
-                    sx += m[0] * v;
-                    sy += m[1] * v;
+            let term = |c: Corner, base: u32, m: &[f64; 2], sx: &mut f64, sy: &mut f64| {
+                let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
+                *sx += m[0] * v;
+                *sy += m[1] * v;
+            };
+            for (&(iv, fv), mask) in rows.iter().zip(self.gradient_mask.iter()) {
+                let first = Corner::from_cell(integral, cols[0].0, cols[0].1, iv, fv);
+                let base = first.base;
+                term(first, base, &mask[0], &mut sx, &mut sy);
+                for (&(iu, fu), m) in cols[1..].iter().zip(&mask[1..]) {
+                    let c = Corner::from_cell(integral, iu, fu, iv, fv);
+                    term(c, base, m, &mut sx, &mut sy);
                 }
             }
             if sx == 0.0 && sy == 0.0 {
@@ -307,6 +308,12 @@ impl SurfDescriptor {
             }
             let a = sy.atan2(sx) as f32;
             return if a < 0.0 { (a + TAU).min(TAU - f32::EPSILON * 4.0) } else { a };
+        }
+        let mut lattice = [[Corner::default(); N]; N];
+        for (row, &(iv, fv)) in lattice.iter_mut().zip(&rows) {
+            for (c, &(iu, fu)) in row.iter_mut().zip(&cols) {
+                *c = Corner::from_cell(integral, iu, fu, iv, fv);
+            }
         }
         samples.clear();
         for &(i, j, wgt) in &self.orientation_samples {
