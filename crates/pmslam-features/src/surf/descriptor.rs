@@ -278,12 +278,14 @@ impl SurfDescriptor {
         let step = kp.scale / ORIENTATION_SUBSTEPS as f32;
         // Lattice of integral values at (x + k step, y + l step), k, l in -R..=R; nodes of one
         // column share their horizontal interpolation, nodes of one row the vertical one.
-        let cols: [(usize, f32); N] = std::array::from_fn(|k| {
-            Corner::axis(kp.x + (k as f32 - R as f32) * step, integral.width())
-        });
-        let rows: [(usize, f32); N] = std::array::from_fn(|l| {
-            Corner::axis(kp.y + (l as f32 - R as f32) * step, integral.height())
-        });
+        let axis = |centre: f32, n: usize| -> [(usize, f32); N] {
+            let edges = std::array::from_fn(|k| centre + (k as f32 - R as f32) * step);
+            let (mut index, mut frac) = ([0usize; N], [0.0f32; N]);
+            axis_batch(&edges, n, 1, &mut index, &mut frac);
+            std::array::from_fn(|k| (index[k], frac[k]))
+        };
+        let cols = axis(kp.x, integral.width());
+        let rows = axis(kp.y, integral.height());
         if self.params.orientation == OrientationMethod::GradientSum {
             // Every row of the mask sums to zero (each wavelet's rows do), so subtracting the
             // row's first node is exact and leaves box sums, small non-negative integers.
@@ -436,12 +438,12 @@ const EDGES: usize = 2 * CELLS;
 /// [`Corner::axis`] on each of `edges`, the index scaled by `scale` (1 for columns, the
 /// table stride for rows): a loop the compiler vectorises.
 #[inline(always)]
-fn axis_batch(
-    edges: &[f32; EDGES],
+fn axis_batch<const N: usize>(
+    edges: &[f32; N],
     n: usize,
     scale: usize,
-    index: &mut [usize; EDGES],
-    frac: &mut [f32; EDGES],
+    index: &mut [usize; N],
+    frac: &mut [f32; N],
 ) {
     if n >= 1 << 23 || u32::try_from(scale).is_err() {
         // Beyond the exact range of the bit trick below (no such frames in practice).
@@ -454,7 +456,7 @@ fn axis_batch(
     }
     let nf = n as f32;
     let last = (n - 1) as i32;
-    let mut ints = [0i32; EDGES];
+    let mut ints = [0i32; N];
     for ((e, i), f) in edges.iter().zip(ints.iter_mut()).zip(frac.iter_mut()) {
         // Exactly `Corner::axis`: `e + 0.5` is never -0, so the comparisons equal max/min
         // (NaN included: it becomes 0).
