@@ -498,12 +498,26 @@ fn interpolate(
 /// discrete filters) centred on the real-valued point `(x, y)`, from real-valued box sums.
 /// At odd lobe widths and whole-pixel centres it is the detector's layer value.
 fn det_at(integral: &IntegralImage, x: f64, y: f64, side: f64) -> f64 {
+    let offsets = filter_offsets(side);
+    let (xs, ys) = integral.axes(&offsets.map(|o| x + o), &offsets.map(|o| y + o));
+    det_from_nodes(integral, &xs, &ys, side)
+}
+
+/// Edge offsets from the centre shared by the boxes of [`det_at`]: -half, -mid, -long,
+/// -0.5 - l, -0.5, and their mirrors; one axis lookup each.
+fn filter_offsets(side: f64) -> [f64; 10] {
     let l = side / 3.0;
     let (half, mid, long) = (side / 2.0, l / 2.0, l - 0.5);
-    // Edge offsets from the centre shared by the boxes: -half, -mid, -long, -0.5 - l, -0.5,
-    // and their mirrors; one axis lookup each.
-    let offsets = [-half, -mid, -long, -0.5 - l, -0.5, 0.5, 0.5 + l, long, mid, half];
-    let (xs, ys) = integral.axes(&offsets.map(|o| x + o), &offsets.map(|o| y + o));
+    [-half, -mid, -long, -0.5 - l, -0.5, 0.5, 0.5 + l, long, mid, half]
+}
+
+/// [`det_at`] from the axis lookups of the centre plus [`filter_offsets`].
+fn det_from_nodes(
+    integral: &IntegralImage,
+    xs: &[(usize, f64); 10],
+    ys: &[(usize, f64); 10],
+    side: f64,
+) -> f64 {
     #[inline(always)]
     fn boxed(
         integral: &IntegralImage,
@@ -513,8 +527,7 @@ fn det_at(integral: &IntegralImage, x: f64, y: f64, side: f64) -> f64 {
     ) -> f64 {
         integral.box_at_nodes(xs[x0], ys[y0], xs[x1], ys[y1])
     }
-    let b =
-        |x0: usize, y0: usize, x1: usize, y1: usize| boxed(integral, &xs, &ys, (x0, y0, x1, y1));
+    let b = |x0: usize, y0: usize, x1: usize, y1: usize| boxed(integral, xs, ys, (x0, y0, x1, y1));
     // Indices into `offsets`.
     const HALF: (usize, usize) = (0, 9);
     const MID: (usize, usize) = (1, 8);
@@ -602,7 +615,15 @@ fn refine_position(integral: &IntegralImage, p: &mut Keypoint) {
     let side = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
     let d = REFINE_STEP * f64::from(p.scale);
     let (x, y) = (f64::from(p.x), f64::from(p.y));
-    let f = |i: i32, j: i32| det_at(integral, x + f64::from(i) * d, y + f64::from(j) * d, side);
+    // The nine evaluations share three columns and three rows of axis lookups.
+    let offsets = filter_offsets(side);
+    let nodes: [_; 3] = std::array::from_fn(|k| {
+        let t = f64::from(k as i32 - 1) * d;
+        integral.axes(&offsets.map(|o| (x + t) + o), &offsets.map(|o| (y + t) + o))
+    });
+    let f = |i: i32, j: i32| {
+        det_from_nodes(integral, &nodes[(i + 1) as usize].0, &nodes[(j + 1) as usize].1, side)
+    };
     let c0 = f(0, 0);
     let (fxp, fxm, fyp, fym) = (f(1, 0), f(-1, 0), f(0, 1), f(0, -1));
     let (gx, gy) = ((fxp - fxm) / 2.0, (fyp - fym) / 2.0);
