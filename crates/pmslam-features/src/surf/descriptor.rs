@@ -516,10 +516,15 @@ fn exact_cells(
     // cx = kp.x + cos ou - sin ov, cy = kp.y + sin ou + cos ov, evaluated left to right.
     let px: [f32; CELLS] = std::array::from_fn(|a| kp.x + cos * off[a]);
     let py: [f32; CELLS] = std::array::from_fn(|a| kp.y + sin * off[a]);
+    // Every row overwrites all of these: initialised once per point.
+    let mut ex = [0.0f32; EDGES];
+    let mut ey = [0.0f32; EDGES];
+    let mut ix = [0usize; EDGES];
+    let mut fx = [0.0f32; EDGES];
+    let mut iy = [0usize; EDGES];
+    let mut fy = [0.0f32; EDGES];
     for (row, &ov) in cell.iter_mut().zip(&off) {
         let (sv, cv) = (sin * ov, cos * ov);
-        let mut ex = [0.0f32; EDGES];
-        let mut ey = [0.0f32; EDGES];
         {
             let (ex0, ex1) = ex.split_at_mut(CELLS);
             let (ey0, ey1) = ey.split_at_mut(CELLS);
@@ -538,10 +543,6 @@ fn exact_cells(
                 *f1 = cy + half;
             }
         }
-        let mut ix = [0usize; EDGES];
-        let mut fx = [0.0f32; EDGES];
-        let mut iy = [0usize; EDGES];
-        let mut fy = [0.0f32; EDGES];
         axis_batch(&ex, w, 1, &mut ix, &mut fx);
         axis_batch(&ey, h, stride, &mut iy, &mut fy);
         // The four corners of each cell, combined as `Corner::combine` with weights
