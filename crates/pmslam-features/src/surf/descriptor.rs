@@ -21,6 +21,9 @@ pub const DESCRIPTOR_WINDOW: usize = 20;
 pub const SUBREGIONS: usize = 4;
 /// Descriptor: samples per side of a sub-region (spaced `s` apart).
 pub const SAMPLES_PER_SUBREGION: usize = 5;
+// The descriptor sums index sub-regions with a mask.
+const _: () = assert!(SUBREGIONS.is_power_of_two());
+
 /// Descriptor: side of the Haar wavelets, in units of `s`.
 pub const DESCRIPTOR_HAAR_SIDE: f32 = 2.0;
 /// Descriptor: sigma of the Gaussian centred on the keypoint, in units of `s`. Bay et al.
@@ -275,28 +278,31 @@ impl SurfDescriptor {
         let step = kp.scale / ORIENTATION_SUBSTEPS as f32;
         // Lattice of integral values at (x + k step, y + l step), k, l in -R..=R; nodes of one
         // column share their horizontal interpolation, nodes of one row the vertical one.
-        let cols: [(usize, f32); N] = std::array::from_fn(|k| {
-            Corner::axis(kp.x + (k as f32 - R as f32) * step, integral.width())
-        });
-        let rows: [(usize, f32); N] = std::array::from_fn(|l| {
-            Corner::axis(kp.y + (l as f32 - R as f32) * step, integral.height())
-        });
-        let mut lattice = [[Corner::default(); N]; N];
-        for (row, &(iv, fv)) in lattice.iter_mut().zip(&rows) {
-            for (c, &(iu, fu)) in row.iter_mut().zip(&cols) {
-                *c = Corner::from_cell(integral, iu, fu, iv, fv);
-            }
-        }
+        let axis = |centre: f32, n: usize| -> [(usize, f32); N] {
+            let edges = std::array::from_fn(|k| centre + (k as f32 - R as f32) * step);
+            let (mut index, mut frac) = ([0usize; N], [0.0f32; N]);
+            axis_batch(&edges, n, 1, &mut index, &mut frac);
+            std::array::from_fn(|k| (index[k], frac[k]))
+        };
+        let cols = axis(kp.x, integral.width());
+        let rows = axis(kp.y, integral.height());
         if self.params.orientation == OrientationMethod::GradientSum {
             // Every row of the mask sums to zero (each wavelet's rows do), so subtracting the
             // row's first node is exact and leaves box sums, small non-negative integers.
+            // Nodes are read and summed in one pass, row by row, in lattice order.
             let (mut sx, mut sy) = (0.0f64, 0.0f64);
-            for (row, mask) in lattice.iter().zip(self.gradient_mask.iter()) {
-                let base = row[0].base;
-                for (c, m) in row.iter().zip(mask) {
-                    let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
-                    sx += m[0] * v;
-                    sy += m[1] * v;
+            let term = |c: Corner, base: u32, m: &[f64; 2], sx: &mut f64, sy: &mut f64| {
+                let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
+                *sx += m[0] * v;
+                *sy += m[1] * v;
+            };
+            for (&(iv, fv), mask) in rows.iter().zip(self.gradient_mask.iter()) {
+                let first = Corner::from_cell(integral, cols[0].0, cols[0].1, iv, fv);
+                let base = first.base;
+                term(first, base, &mask[0], &mut sx, &mut sy);
+                for (&(iu, fu), m) in cols[1..].iter().zip(&mask[1..]) {
+                    let c = Corner::from_cell(integral, iu, fu, iv, fv);
+                    term(c, base, m, &mut sx, &mut sy);
                 }
             }
             if sx == 0.0 && sy == 0.0 {
@@ -304,6 +310,12 @@ impl SurfDescriptor {
             }
             let a = sy.atan2(sx) as f32;
             return if a < 0.0 { (a + TAU).min(TAU - f32::EPSILON * 4.0) } else { a };
+        }
+        let mut lattice = [[Corner::default(); N]; N];
+        for (row, &(iv, fv)) in lattice.iter_mut().zip(&rows) {
+            for (c, &(iu, fu)) in row.iter_mut().zip(&cols) {
+                *c = Corner::from_cell(integral, iu, fu, iv, fv);
+            }
         }
         samples.clear();
         for &(i, j, wgt) in &self.orientation_samples {
@@ -351,7 +363,6 @@ impl SurfDescriptor {
     /// bins). [`DescriptorParams::exact_sampling`] `= false` rounds the cells.
     #[must_use]
     pub fn descriptor(&self, integral: &IntegralImage, kp: &Keypoint, angle: f32) -> Descriptor {
-        const CELLS: usize = SAMPLES + 1;
         if integral.width() == 0 || integral.height() == 0 {
             return Descriptor {
                 values: [0.0; DESCRIPTOR_LEN],
@@ -361,34 +372,9 @@ impl SurfDescriptor {
         let s = kp.scale;
         let (sin, cos) = angle.sin_cos();
         let half = s / 2.0;
-        let (w, h) = (integral.width(), integral.height());
         let mut cell = [[0.0f32; CELLS]; CELLS];
         if self.params.exact_sampling {
-            for (b, row) in cell.iter_mut().enumerate() {
-                let ov = (b as f32 - SAMPLES as f32 / 2.0) * s;
-                // Structure of arrays so the position arithmetic vectorises; the four box
-                // corners of a cell share two column and two row interpolations.
-                let mut cols = [[(0usize, 0.0f32); 2]; CELLS];
-                let mut rows = [[(0usize, 0.0f32); 2]; CELLS];
-                for (a, (cc, rr)) in cols.iter_mut().zip(rows.iter_mut()).enumerate() {
-                    let ou = (a as f32 - SAMPLES as f32 / 2.0) * s;
-                    let cx = kp.x + cos * ou - sin * ov;
-                    let cy = kp.y + sin * ou + cos * ov;
-                    *cc = [Corner::axis(cx - half, w), Corner::axis(cx + half, w)];
-                    *rr = [Corner::axis(cy - half, h), Corner::axis(cy + half, h)];
-                }
-                for ((c, cc), rr) in row.iter_mut().zip(&cols).zip(&rows) {
-                    let at = |x: (usize, f32), y: (usize, f32)| {
-                        Corner::from_cell(integral, x.0, x.1, y.0, y.1)
-                    };
-                    *c = Corner::combine(&[
-                        (at(cc[1], rr[1]), 1),
-                        (at(cc[0], rr[1]), -1),
-                        (at(cc[1], rr[0]), -1),
-                        (at(cc[0], rr[0]), 1),
-                    ]);
-                }
-            }
+            exact_cells(integral, kp, s, sin, cos, half, &mut cell);
         } else {
             // Bay et al.: whole-pixel cells of side round(s) at rounded positions.
             let side = (s.round() as isize).max(1);
@@ -417,14 +403,16 @@ impl SurfDescriptor {
                 let ry = c10 + c11 - c00 - c01;
                 let r = [rx, rx.abs(), ry, ry.abs()];
                 for &(b, wu) in &self.bins[u] {
-                    for (acc, x) in row_bins[b].iter_mut().zip(r) {
+                    // b < SUBREGIONS (a power of two): the mask only drops the bounds check.
+                    for (acc, x) in row_bins[b & (SUBREGIONS - 1)].iter_mut().zip(r) {
                         *acc += wu * x;
                     }
                 }
             }
             for &(bv, wv) in &self.bins[v] {
                 for (bu, rb) in row_bins.iter().enumerate() {
-                    for (acc, x) in sums[bv * SUBREGIONS + bu].iter_mut().zip(rb) {
+                    let k = (bv & (SUBREGIONS - 1)) * SUBREGIONS + bu;
+                    for (acc, x) in sums[k].iter_mut().zip(rb) {
                         *acc += wv * x;
                     }
                 }
@@ -439,6 +427,137 @@ impl SurfDescriptor {
             values.iter_mut().for_each(|v| *v /= norm);
         }
         Descriptor { values, laplacian_positive: kp.laplacian_positive }
+    }
+}
+
+/// Cells of the descriptor lattice (per side).
+const CELLS: usize = SAMPLES + 1;
+/// Box edges of one row of cells along one axis: the low edges, then the high ones.
+const EDGES: usize = 2 * CELLS;
+
+/// [`Corner::axis`] on each of `edges`, the index scaled by `scale` (1 for columns, the
+/// table stride for rows): a loop the compiler vectorises.
+#[inline(always)]
+fn axis_batch<const N: usize>(
+    edges: &[f32; N],
+    n: usize,
+    scale: usize,
+    index: &mut [usize; N],
+    frac: &mut [f32; N],
+) {
+    if n >= 1 << 23 || u32::try_from(scale).is_err() {
+        // Beyond the exact range of the bit trick below (no such frames in practice).
+        for ((&e, o), f) in edges.iter().zip(index.iter_mut()).zip(frac.iter_mut()) {
+            let (k, fr) = Corner::axis(e, n);
+            *o = k * scale;
+            *f = fr;
+        }
+        return;
+    }
+    let nf = n as f32;
+    let last = (n - 1) as i32;
+    let mut ints = [0i32; N];
+    for ((e, i), f) in edges.iter().zip(ints.iter_mut()).zip(frac.iter_mut()) {
+        // Exactly `Corner::axis`: `e + 0.5` is never -0, so the comparisons equal max/min
+        // (NaN included: it becomes 0).
+        let u = e + 0.5;
+        let u = if u > 0.0 { u } else { 0.0 };
+        let u = if u < nf { u } else { nf };
+        // Truncation of 0 <= u < 2^23 without the (scalar) saturating cast: u + 2^23 is u
+        // rounded to an integer, exactly, in the low mantissa bits; one less when that
+        // rounded up.
+        let t = u + MAGIC;
+        let k = (t.to_bits() as i32 - MAGIC_BITS) - i32::from(t - MAGIC > u);
+        let k = if k < last { k } else { last };
+        *i = k;
+        *f = u - k as f32;
+    }
+    // 0 <= k < 2^23 and scale < 2^32: a 32 x 32 -> 64-bit product (vectorises on SSE2).
+    let scale = u64::from(scale as u32);
+    for (o, &k) in index.iter_mut().zip(&ints) {
+        *o = (u64::from(k as u32) * scale) as usize;
+    }
+}
+
+/// 2^23: `u + MAGIC` rounds `0 <= u < 2^23` to an integer.
+const MAGIC: f32 = 8_388_608.0;
+/// The bits of [`MAGIC`].
+const MAGIC_BITS: i32 = 0x4B00_0000;
+
+/// A box corner (as `Corner::from_cell`) at table index `k` with fractions `fu`, `fv`.
+#[inline(always)]
+fn corner_at(d: &[u32], stride: usize, k: usize, fu: f32, fv: f32) -> (u32, f32) {
+    // The far corner first: its bounds check is the one that fails, if any.
+    let e = d[k + stride + 1];
+    let (a, b, c) = (d[k], d[k + 1], d[k + stride]);
+    let db = b.wrapping_sub(a) as i32 as f32;
+    let dc = c.wrapping_sub(a) as i32 as f32;
+    let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;
+    (a, fu * db + fv * dc + fu * fv * de)
+}
+
+/// The 21x21 exact (bilinear integral-image) cells of the descriptor window, as the loop of
+/// [`SurfDescriptor::descriptor`] computed them one by one: same operations in the same
+/// order, batched by stage per row of cells (positions, axis interpolations, corners).
+#[allow(clippy::too_many_arguments)]
+fn exact_cells(
+    integral: &IntegralImage,
+    kp: &Keypoint,
+    s: f32,
+    sin: f32,
+    cos: f32,
+    half: f32,
+    cell: &mut [[f32; CELLS]; CELLS],
+) {
+    let (w, h) = (integral.width(), integral.height());
+    let stride = integral.stride();
+    let d = integral.data();
+    let off: [f32; CELLS] = std::array::from_fn(|a| (a as f32 - SAMPLES as f32 / 2.0) * s);
+    // cx = kp.x + cos ou - sin ov, cy = kp.y + sin ou + cos ov, evaluated left to right.
+    let px: [f32; CELLS] = std::array::from_fn(|a| kp.x + cos * off[a]);
+    let py: [f32; CELLS] = std::array::from_fn(|a| kp.y + sin * off[a]);
+    // Every row overwrites all of these: initialised once per point.
+    let mut ex = [0.0f32; EDGES];
+    let mut ey = [0.0f32; EDGES];
+    let mut ix = [0usize; EDGES];
+    let mut fx = [0.0f32; EDGES];
+    let mut iy = [0usize; EDGES];
+    let mut fy = [0.0f32; EDGES];
+    for (row, &ov) in cell.iter_mut().zip(&off) {
+        let (sv, cv) = (sin * ov, cos * ov);
+        {
+            let (ex0, ex1) = ex.split_at_mut(CELLS);
+            let (ey0, ey1) = ey.split_at_mut(CELLS);
+            for ((((e0, e1), f0), f1), (&qx, &qy)) in ex0
+                .iter_mut()
+                .zip(ex1.iter_mut())
+                .zip(ey0.iter_mut())
+                .zip(ey1.iter_mut())
+                .zip(px.iter().zip(&py))
+            {
+                let cx = qx - sv;
+                let cy = qy + cv;
+                *e0 = cx - half;
+                *e1 = cx + half;
+                *f0 = cy - half;
+                *f1 = cy + half;
+            }
+        }
+        axis_batch(&ex, w, 1, &mut ix, &mut fx);
+        axis_batch(&ey, h, stride, &mut iy, &mut fy);
+        // The four corners of each cell, combined as `Corner::combine` with weights
+        // +1, -1, -1, +1.
+        for (a, out) in row.iter_mut().enumerate() {
+            let (x0, x1, u0, u1) = (ix[a], ix[CELLS + a], fx[a], fx[CELLS + a]);
+            let (y0, y1, v0, v1) = (iy[a], iy[CELLS + a], fy[a], fy[CELLS + a]);
+            let (b11, f11) = corner_at(d, stride, y1 + x1, u1, v1);
+            let (b01, f01) = corner_at(d, stride, y1 + x0, u0, v1);
+            let (b10, f10) = corner_at(d, stride, y0 + x1, u1, v0);
+            let (b00, f00) = corner_at(d, stride, y0 + x0, u0, v0);
+            let base = b11.wrapping_sub(b01).wrapping_sub(b10).wrapping_add(b00);
+            let frac = 0.0 + f11 - f01 - f10 + f00;
+            *out = base as i32 as f32 + frac;
+        }
     }
 }
 
@@ -562,6 +681,25 @@ fn fast_atan2(y: f32, x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn batched_axis_equals_corner_axis_bit_for_bit() {
+        let mut es: Vec<f32> = (-600..=600).map(|k| k as f32 / 37.0).collect();
+        es.extend([-0.5, -0.0, 0.0, 0.5, 6.5, 4.5, 6.499_999, f32::NAN, 1e30, -1e30]);
+        es.extend([f32::INFINITY, f32::NEG_INFINITY, 3.5 - f32::EPSILON * 4.0, 2.500_001]);
+        for n in [1usize, 5, 7, 512] {
+            for chunk in es.chunks(EDGES) {
+                let mut e = [0.0f32; EDGES];
+                e[..chunk.len()].copy_from_slice(chunk);
+                let (mut idx, mut frac) = ([0usize; EDGES], [0.0f32; EDGES]);
+                axis_batch(&e, n, 3, &mut idx, &mut frac);
+                for k in 0..EDGES {
+                    let (i, f) = Corner::axis(e[k], n);
+                    assert_eq!((idx[k], frac[k].to_bits()), (3 * i, f.to_bits()), "{} {n}", e[k]);
+                }
+            }
+        }
+    }
 
     #[test]
     fn fast_atan2_agrees_with_std() {
