@@ -90,6 +90,7 @@ fn run_profile(sal: &mut Saliency, img: &image::GrayImage, iters: usize) {
     let mut n = 0;
     let (mut t_map, mut t_blobs) = (std::time::Duration::ZERO, std::time::Duration::ZERO);
     let (mut min_map, mut min_all) = (std::time::Duration::MAX, std::time::Duration::MAX);
+    let mut min_blobs = std::time::Duration::MAX;
     for _ in 0..iters {
         let t0 = std::time::Instant::now();
         sal.compute(img);
@@ -100,15 +101,17 @@ fn run_profile(sal: &mut Saliency, img: &image::GrayImage, iters: usize) {
         t_blobs += t2 - t1;
         min_map = min_map.min(t1 - t0);
         min_all = min_all.min(t2 - t0);
+        min_blobs = min_blobs.min(t2 - t1);
     }
     let per = |d: std::time::Duration| d.as_secs_f64() * 1e3 / iters.max(1) as f64;
     let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
     eprintln!(
         "{n} blobs over {iters} runs; mean map {:.3} ms, blobs {:.3} ms; min map {:.3} ms, \
-         map + blobs {:.3} ms",
+         blobs {:.3} ms, map + blobs {:.3} ms",
         per(t_map),
         per(t_blobs),
         ms(min_map),
+        ms(min_blobs),
         ms(min_all)
     );
 }

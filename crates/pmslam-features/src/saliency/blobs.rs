@@ -1,6 +1,8 @@
 //! Blobs from a saliency map: threshold (one cut, per-peak cuts, or maximally stable regions),
 //! 8-connected components, per-component statistics.
 
+use std::sync::atomic::{AtomicU32, Ordering};
+
 use rayon::prelude::*;
 
 use super::mser::{LEVELS, MserParams, MserScratch, Region, stable_regions};
@@ -428,42 +430,94 @@ fn extract_stable(
     };
     let regions = stable_regions(map, max, &mp, &mut s.mser, parallel);
     let q = &s.mser.q;
-    // One region's blob: flood fill of {q >= level} from its seed (labels hold the region's
-    // number, unique in this call), then its statistics.
-    let blob_of = |f: &mut Fill, k: usize, r: &Region| -> Option<Blob> {
-        let stamp = k as u32 + 1;
-        f.stack.clear();
-        f.pixels.clear();
-        f.labels[r.seed as usize] = stamp;
-        f.stack.push(r.seed);
-        while let Some(p) = f.stack.pop() {
-            f.pixels.push(p);
-            let (x, y) = ((p as usize) % w, (p as usize) / w);
-            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
-                    let qq = yy * w + xx;
-                    if f.labels[qq] != stamp && q[qq] >= r.level {
-                        f.labels[qq] = stamp;
-                        f.stack.push(qq as u32);
-                    }
-                }
-            }
-        }
-        let area = f.pixels.len() as f64 * pixel_area;
+    // One region's blob from its pixels (filled with labels holding the region's number,
+    // unique in this call).
+    let blob_of_pixels = |pixels: &mut Vec<u32>, r: &Region| -> Option<Blob> {
+        let area = pixels.len() as f64 * pixel_area;
         // The cut in map units: level l holds values in [l, l + 1) * max / LEVELS.
         let t = f32::from(r.level) * max / LEVELS as f32;
-        let blob =
-            statistics(map, intensity, &mut f.pixels, t, params.centroid, step, half, area, full);
+        let blob = statistics(map, intensity, pixels, t, params.centroid, step, half, area, full);
         (blob.descriptor.intensity_std >= params.min_intensity_std).then_some(blob)
     };
-    // Sequential: per-task label planes cost as much as the statistics save (measured).
+    if parallel && mp.disjoint && regions.len() >= PAR_MIN_REGIONS {
+        // Disjoint regions: no two fills meet, so one label plane serves all tasks (relaxed
+        // atomics only to share it; each pixel is written by one region's fill).
+        let labels: Vec<AtomicU32> = (0..w * h).map(|_| AtomicU32::new(0)).collect();
+        let mut blobs: Vec<Blob> = regions
+            .par_iter()
+            .enumerate()
+            .with_min_len(PAR_REGION_CHUNK)
+            .map_init(
+                || (Vec::new(), Vec::new()),
+                |(stack, pixels), (k, r)| {
+                    fill_region(q, w, h, r, k as u32 + 1, stack, pixels, |i, stamp| {
+                        let new = labels[i].load(Ordering::Relaxed) != stamp;
+                        if new {
+                            labels[i].store(stamp, Ordering::Relaxed);
+                        }
+                        new
+                    });
+                    blob_of_pixels(pixels, r)
+                },
+            )
+            .flatten()
+            .collect();
+        sort_blobs(&mut blobs, params);
+        return blobs;
+    }
     let f = &mut s.fill;
     f.labels.clear();
     f.labels.resize(w * h, 0);
-    let mut blobs: Vec<Blob> =
-        regions.iter().enumerate().filter_map(|(k, r)| blob_of(f, k, r)).collect();
+    let labels = &mut f.labels;
+    let mut blobs: Vec<Blob> = regions
+        .iter()
+        .enumerate()
+        .filter_map(|(k, r)| {
+            fill_region(q, w, h, r, k as u32 + 1, &mut f.stack, &mut f.pixels, |i, stamp| {
+                std::mem::replace(&mut labels[i], stamp) != stamp
+            });
+            blob_of_pixels(&mut f.pixels, r)
+        })
+        .collect();
     sort_blobs(&mut blobs, params);
     blobs
+}
+
+/// Stable regions per task at least in the parallel statistics.
+const PAR_REGION_CHUNK: usize = 32;
+/// Stable regions below which their statistics are computed on the calling thread.
+const PAR_MIN_REGIONS: usize = 64;
+
+/// The pixels of region `r` (the 8-connected component of `{q >= r.level}` through its seed)
+/// into `pixels`, by a flood fill that marks a pixel with `mark(index, stamp)` (true when it
+/// was not marked with `stamp` before).
+#[allow(clippy::too_many_arguments, reason = "one private helper of `extract_stable`")]
+fn fill_region(
+    q: &[u16],
+    w: usize,
+    h: usize,
+    r: &Region,
+    stamp: u32,
+    stack: &mut Vec<u32>,
+    pixels: &mut Vec<u32>,
+    mut mark: impl FnMut(usize, u32) -> bool,
+) {
+    stack.clear();
+    pixels.clear();
+    mark(r.seed as usize, stamp);
+    stack.push(r.seed);
+    while let Some(p) = stack.pop() {
+        pixels.push(p);
+        let (x, y) = ((p as usize) % w, (p as usize) / w);
+        for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+            for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                let qq = yy * w + xx;
+                if q[qq] >= r.level && mark(qq, stamp) {
+                    stack.push(qq as u32);
+                }
+            }
+        }
+    }
 }
 
 /// Rows per band below which the banded labelling is not worth a task.

@@ -7,6 +7,8 @@
 //! `(|R(l - Δ)| - |R(l)|) / |R(l)|` and a region is maximally stable when its variation is
 //! below its parent's and not above any child's (VLFeat's definition).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use rayon::prelude::*;
 
 use super::plane::Plane;
@@ -144,7 +146,7 @@ fn regions_split_at(
         build_band(q, w, mid, h, bottom);
     }
     join_bands(s, w, mid, h);
-    canonical(s, p.min_diversity > 0.0);
+    canonical(s, p.min_diversity > 0.0, parallel);
     select(p, s, parallel)
 }
 
@@ -347,7 +349,7 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
 /// level are also sorted by that pixel: the same tree, in the same order, however it was
 /// built. (Only the duplicate removal visits the nodes in an order that can change the
 /// result; the variation, the stability and the disjoint selection do not depend on it.)
-fn canonical(s: &mut MserScratch, ordered: bool) {
+fn canonical(s: &mut MserScratch, ordered: bool, parallel: bool) {
     let m = s.joined.len();
     for i in 0..m {
         if s.joined[i].alias {
@@ -395,7 +397,7 @@ fn canonical(s: &mut MserScratch, ordered: bool) {
     }
     // Within a level, by smallest pixel (distinct: regions of one level are disjoint).
     if ordered {
-        canonical_order(s, &mut by_level);
+        canonical_order(s, &mut by_level, parallel);
     }
     s.rank.clear();
     s.rank.resize(m, NONE);
@@ -416,7 +418,7 @@ fn canonical(s: &mut MserScratch, ordered: bool) {
 }
 
 /// Sorts `by_level` (real nodes by level, high first) by level, then smallest pixel.
-fn canonical_order(s: &MserScratch, by_level: &mut [u32]) {
+fn canonical_order(s: &MserScratch, by_level: &mut [u32], parallel: bool) {
     // One sort of packed keys: level (high first), smallest pixel, node.
     let mut keys: Vec<u128> = by_level
         .iter()
@@ -427,7 +429,12 @@ fn canonical_order(s: &MserScratch, by_level: &mut [u32]) {
                 | u128::from(i)
         })
         .collect();
-    keys.sort_unstable();
+    // Distinct keys: any sort gives the same order.
+    if parallel {
+        keys.par_sort_unstable()
+    } else {
+        keys.sort_unstable()
+    }
     for (b, k) in by_level.iter_mut().zip(&keys) {
         *b = *k as u32;
     }
@@ -459,7 +466,9 @@ fn real_parent(nodes: &[Node], i: usize) -> u32 {
 }
 
 /// Nodes per task below which the variations are computed on the calling thread.
-const PAR_MIN_NODES: usize = 4096;
+const PAR_MIN_NODES: usize = 2048;
+/// Nodes per task at least.
+const PAR_CHUNK: usize = 1024;
 
 fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     let nodes = &s.nodes;
@@ -481,31 +490,54 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     };
     s.var.clear();
     s.var.resize(m, f32::INFINITY);
+    s.keep.clear();
+    s.keep.resize(m, false);
+    let kept_alone = |i: usize, v: f32| {
+        v <= p.max_variation && nodes[i].area >= p.min_area && nodes[i].area <= p.max_area
+    };
     if parallel && m >= PAR_MIN_NODES {
-        s.var.par_iter_mut().enumerate().for_each(|(i, v)| *v = var_of(i));
+        let var = &mut s.var;
+        var.par_iter_mut().enumerate().with_min_len(PAR_CHUNK).for_each(|(i, v)| *v = var_of(i));
+        let var = &*var;
+        // A child whose variation is below its parent's makes the parent unstable (the same
+        // comparisons as the sequential `child_min`, so the same nodes are kept).
+        let below_child: Vec<AtomicBool> = (0..m).map(|_| AtomicBool::new(false)).collect();
+        let parent_ok: Vec<bool> = (0..m)
+            .into_par_iter()
+            .with_min_len(PAR_CHUNK)
+            .map(|i| {
+                let up = real_parent(nodes, i);
+                if up == NONE {
+                    return true;
+                }
+                let ok = var[i] < var[up as usize];
+                if ok {
+                    below_child[up as usize].store(true, Ordering::Relaxed);
+                }
+                ok
+            })
+            .collect();
+        s.keep.par_iter_mut().enumerate().with_min_len(PAR_CHUNK).for_each(|(i, k)| {
+            *k = parent_ok[i] && !below_child[i].load(Ordering::Relaxed) && kept_alone(i, var[i]);
+        });
     } else {
         for (i, v) in s.var.iter_mut().enumerate() {
             *v = var_of(i);
         }
-    }
-    s.child_min.clear();
-    s.child_min.resize(m, f32::INFINITY);
-    for i in 0..m {
-        let up = real_parent(nodes, i);
-        if up != NONE {
-            s.child_min[up as usize] = s.child_min[up as usize].min(s.var[i]);
+        s.child_min.clear();
+        s.child_min.resize(m, f32::INFINITY);
+        for i in 0..m {
+            let up = real_parent(nodes, i);
+            if up != NONE {
+                s.child_min[up as usize] = s.child_min[up as usize].min(s.var[i]);
+            }
         }
-    }
-    s.keep.clear();
-    s.keep.resize(m, false);
-    for i in 0..m {
-        let up = real_parent(nodes, i);
-        let v = s.var[i];
-        let stable = v <= s.child_min[i] && (up == NONE || v < s.var[up as usize]);
-        s.keep[i] = stable
-            && v <= p.max_variation
-            && nodes[i].area >= p.min_area
-            && nodes[i].area <= p.max_area;
+        for i in 0..m {
+            let up = real_parent(nodes, i);
+            let v = s.var[i];
+            let stable = v <= s.child_min[i] && (up == NONE || v < s.var[up as usize]);
+            s.keep[i] = stable && kept_alone(i, v);
+        }
     }
     // Duplicates: a kept region whose nearest kept ancestor is barely larger; the one with
     // the larger variation goes (children come before parents in `nodes`). None when
@@ -513,7 +545,9 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     // jump[i]: an ancestor of i with no kept node strictly between (nodes only ever leave
     // the kept set, so the shortcuts stay valid).
     s.jump.clear();
-    s.jump.extend(nodes.iter().map(|n| n.parent));
+    if p.min_diversity > 0.0 {
+        s.jump.extend(nodes.iter().map(|n| n.parent));
+    }
     for i in (0..m).filter(|_| p.min_diversity > 0.0) {
         while s.keep[i] {
             let a = nearest_kept(&mut s.jump, &s.keep, i);
@@ -532,7 +566,7 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
         }
     }
     if p.disjoint {
-        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside);
+        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside, parallel);
     }
     (0..m)
         .filter(|&i| s.keep[i])
@@ -559,6 +593,7 @@ fn disjoint(
     keep: &mut [bool],
     blocked: &mut Vec<bool>,
     inside: &mut Vec<bool>,
+    parallel: bool,
 ) {
     // Variation (non-negative: its bits order like the values), then level (high first),
     // then node, packed in one key.
@@ -570,7 +605,12 @@ fn disjoint(
                 | i as u128
         })
         .collect();
-    cand.sort_unstable();
+    // Distinct keys: any sort gives the same order.
+    if parallel {
+        cand.par_sort_unstable()
+    } else {
+        cand.sort_unstable()
+    }
     keep.fill(false);
     // blocked[i]: i is an accepted region or one of its ancestors (an upward-closed set);
     // inside[i]: i is known to lie inside an accepted region.
