@@ -99,13 +99,6 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
-/// The map's level of each pixel (`floor(v / max * LEVELS)`, clamped); `q` has the map's size.
-pub(crate) fn quantise(map: &Plane, max: f32, q: &mut Vec<u16>) {
-    let k = LEVELS as f32 / max;
-    q.clear();
-    q.extend(map.data.iter().map(|&v| ((v * k) as usize).min(LEVELS - 1) as u16));
-}
-
 /// Rows per band below which the map is not split.
 const MIN_BAND_ROWS: usize = 16;
 
@@ -136,25 +129,38 @@ fn regions_split_at(
     mid: usize,
 ) -> Vec<Region> {
     let (w, h) = (map.w, map.h);
-    quantise(map, max, &mut s.q);
-    let q = &s.q;
+    // Each band quantises its own rows: `floor(v / max * LEVELS)`, clamped.
+    let k = LEVELS as f32 / max;
+    s.q.clear();
+    s.q.resize(w * h, 0);
+    let (q_top, q_bottom) = s.q.split_at_mut(mid * w);
+    let (m_top, m_bottom) = map.data.split_at(mid * w);
     let [top, bottom] = &mut s.bands;
+    let band = |q: &mut [u16], m: &[f32], y0: usize, y1: usize, b: &mut Band| {
+        for (l, &v) in q.iter_mut().zip(m) {
+            *l = ((v * k) as usize).min(LEVELS - 1) as u16;
+        }
+        build_band(q, w, y0, y1, b);
+    };
     if parallel && mid < h {
-        rayon::join(|| build_band(q, w, 0, mid, top), || build_band(q, w, mid, h, bottom));
+        rayon::join(
+            || band(q_top, m_top, 0, mid, top),
+            || band(q_bottom, m_bottom, mid, h, bottom),
+        );
     } else {
-        build_band(q, w, 0, mid, top);
-        build_band(q, w, mid, h, bottom);
+        band(q_top, m_top, 0, mid, top);
+        band(q_bottom, m_bottom, mid, h, bottom);
     }
     join_bands(s, w, mid, h);
-    canonical(s, p.min_diversity > 0.0, parallel);
+    canonical(s, p.min_diversity > 0.0);
     select(p, s, parallel)
 }
 
-/// The component tree of rows `y0..y1` alone (pixel indices of the whole map).
+/// The component tree of rows `y0..y1` alone (`q` their levels; pixel indices of the whole
+/// map).
 fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
     let n = w * (y1 - y0);
     let off = y0 * w;
-    let q = &q[off..off + n];
     let h = y1 - y0;
     // Counting sort by level, high to low; pixel index ascending within a level.
     b.start.clear();
@@ -279,19 +285,21 @@ fn canon(link: &mut [u32], mut i: u32) -> u32 {
 /// nodes follow the top's, and the two are joined at every 8-connected pair across the seam
 /// between rows `mid - 1` and `mid`.
 fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
-    let [top, bottom] = &s.bands;
+    let [top, bottom] = &mut s.bands;
     let nt = top.nodes.len() as u32;
-    s.joined.clear();
-    s.joined.extend(top.nodes.iter().copied());
+    // The top band's vectors become the joined ones (their old buffers go to the band, which
+    // clears them when it is next built).
+    std::mem::swap(&mut s.joined, &mut top.nodes);
     s.joined.extend(bottom.nodes.iter().map(|n| Node {
         parent: if n.parent == NONE { NONE } else { n.parent + nt },
         seed: n.seed + (mid * w) as u32,
         ..*n
     }));
-    s.own.clear();
-    s.own.extend(top.own.iter().chain(&bottom.own).copied());
-    s.min_px.clear();
-    s.min_px.extend(top.min_px.iter().chain(&bottom.min_px).copied());
+    std::mem::swap(&mut s.own, &mut top.own);
+    s.own.extend_from_slice(&bottom.own);
+    std::mem::swap(&mut s.min_px, &mut top.min_px);
+    s.min_px.extend_from_slice(&bottom.min_px);
+    let (top, bottom) = (&*top, &*bottom);
     // Same-level merges inside a band are links; a node's parent is read through them.
     s.link.clear();
     s.link.extend(
@@ -349,7 +357,7 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
 /// level are also sorted by that pixel: the same tree, in the same order, however it was
 /// built. (Only the duplicate removal visits the nodes in an order that can change the
 /// result; the variation, the stability and the disjoint selection do not depend on it.)
-fn canonical(s: &mut MserScratch, ordered: bool, parallel: bool) {
+fn canonical(s: &mut MserScratch, ordered: bool) {
     let m = s.joined.len();
     for i in 0..m {
         if s.joined[i].alias {
@@ -397,7 +405,7 @@ fn canonical(s: &mut MserScratch, ordered: bool, parallel: bool) {
     }
     // Within a level, by smallest pixel (distinct: regions of one level are disjoint).
     if ordered {
-        canonical_order(s, &mut by_level, parallel);
+        canonical_order(s, &mut by_level, &count);
     }
     s.rank.clear();
     s.rank.resize(m, NONE);
@@ -418,22 +426,16 @@ fn canonical(s: &mut MserScratch, ordered: bool, parallel: bool) {
 }
 
 /// Sorts `by_level` (real nodes by level, high first) by level, then smallest pixel.
-fn canonical_order(s: &MserScratch, by_level: &mut [u32], parallel: bool) {
-    // One sort of packed keys: level (high first), smallest pixel, node.
-    let mut keys: Vec<u128> = by_level
-        .iter()
-        .map(|&i| {
-            let n = &s.joined[i as usize];
-            (u128::from(LEVELS as u16 - 1 - n.level) << 64)
-                | (u128::from(s.min_px[i as usize]) << 32)
-                | u128::from(i)
-        })
-        .collect();
-    // Distinct keys: any sort gives the same order.
-    if parallel {
-        keys.par_sort_unstable()
-    } else {
-        keys.sort_unstable()
+fn canonical_order(s: &MserScratch, by_level: &mut [u32], starts: &[u32]) {
+    // `by_level` is already by level: sort each level's nodes by their smallest pixel (node
+    // index as a tie break, though the smallest pixels of one level are distinct).
+    let mut keys: Vec<u64> =
+        by_level.iter().map(|&i| (u64::from(s.min_px[i as usize]) << 32) | u64::from(i)).collect();
+    for seg in starts.windows(2) {
+        let part = &mut keys[seg[0] as usize..seg[1] as usize];
+        if part.len() > 1 {
+            part.sort_unstable();
+        }
     }
     for (b, k) in by_level.iter_mut().zip(&keys) {
         *b = *k as u32;
@@ -597,20 +599,33 @@ fn disjoint(
 ) {
     // Variation (non-negative: its bits order like the values), then level (high first),
     // then node, packed in one key.
-    let mut cand: Vec<u128> = (0..nodes.len())
-        .filter(|&i| keep[i])
-        .map(|i| {
-            (u128::from(var[i].to_bits()) << 64)
-                | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
-                | i as u128
-        })
-        .collect();
-    // Distinct keys: any sort gives the same order.
-    if parallel {
-        cand.par_sort_unstable()
+    let key = |i: usize| {
+        (u128::from(var[i].to_bits()) << 64)
+            | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
+            | i as u128
+    };
+    // The same keys packed in 64 bits when the node index fits in 24 (distinct keys: any
+    // sort gives the same order).
+    let cand: Vec<u128> = if nodes.len() <= 1 << 24 {
+        let mut c: Vec<u64> = (0..nodes.len())
+            .filter(|&i| keep[i])
+            .map(|i| {
+                (u64::from(var[i].to_bits()) << 32)
+                    | (u64::from(LEVELS as u16 - 1 - nodes[i].level) << 24)
+                    | i as u64
+            })
+            .collect();
+        c.sort_unstable();
+        c.into_iter().map(|k| key((k & 0xff_ffff) as usize)).collect()
     } else {
-        cand.sort_unstable()
-    }
+        let mut c: Vec<u128> = (0..nodes.len()).filter(|&i| keep[i]).map(key).collect();
+        if parallel {
+            c.par_sort_unstable()
+        } else {
+            c.sort_unstable()
+        }
+        c
+    };
     keep.fill(false);
     // blocked[i]: i is an accepted region or one of its ancestors (an upward-closed set);
     // inside[i]: i is known to lie inside an accepted region.
