@@ -310,7 +310,15 @@ pub(crate) fn extract(
     parallel: bool,
 ) -> Vec<Blob> {
     let (w, h) = (map.w, map.h);
-    let max = map.max();
+    // The largest value: the same in any order (a maximum).
+    let max = if parallel && map.data.len() >= PAR_MAX_PIXELS {
+        map.data
+            .par_chunks(PAR_MAX_PIXELS / 2)
+            .map(|c| c.iter().copied().fold(0.0f32, f32::max))
+            .reduce(|| 0.0, f32::max)
+    } else {
+        map.max()
+    };
     if w == 0 || h == 0 || !(max.is_finite() && max > 0.0) || intensity.w != w || intensity.h != h {
         return Vec::new();
     }
@@ -520,8 +528,13 @@ fn fill_region(
     }
 }
 
+/// Map pixels from which the maximum is found on two tasks or more.
+const PAR_MAX_PIXELS: usize = 32 * 1024;
+
 /// Rows per band below which the banded labelling is not worth a task.
 const MIN_BAND_ROWS: usize = 32;
+/// Bands of the banded labelling at most.
+const MAX_BANDS: usize = 8;
 
 /// Strongest first; position, then area, break ties, so the order does not depend on how
 /// the components were found.
@@ -579,7 +592,9 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
     i
 }
 
-/// [`extract`] with a global threshold `t`, two bands labelled in parallel.
+/// [`extract`] with a global threshold `t`, bands of rows labelled in parallel (more bands
+/// than threads, so that a band with much foreground does not hold the others up; the
+/// blobs do not depend on the bands).
 fn extract_banded(
     map: &Plane,
     intensity: &Plane,
@@ -589,30 +604,50 @@ fn extract_banded(
     t: f32,
 ) -> Vec<Blob> {
     let (w, h) = (map.w, map.h);
-    let mid = h / 2;
-    let ((top_labels, top), (bottom_labels, bottom)) =
-        rayon::join(|| label_band(map, t, 0, mid), || label_band(map, t, mid, h));
-    let n_top = top.len();
-    let mut parent: Vec<usize> = (0..n_top + bottom.len()).collect();
-    // Join components 8-connected across the seam (rows mid - 1 and mid).
-    let above = &top_labels[(mid - 1) * w..mid * w];
-    let below = &bottom_labels[..w];
-    for (x, &b) in below.iter().enumerate() {
-        if b == 0 {
-            continue;
-        }
-        let neighbours = &above[x.saturating_sub(1)..=(x + 1).min(w - 1)];
-        for &a in neighbours.iter().filter(|&&a| a != 0) {
-            let (ra, rb) =
-                (find(&mut parent, a as usize - 1), find(&mut parent, n_top + b as usize - 1));
-            let (lo, hi) = (ra.min(rb), ra.max(rb));
-            parent[hi] = lo;
+    let nb = (h / MIN_BAND_ROWS).clamp(1, MAX_BANDS);
+    let bands: Vec<(Vec<u32>, Vec<Vec<u32>>)> =
+        (0..nb).into_par_iter().map(|b| label_band(map, t, b * h / nb, (b + 1) * h / nb)).collect();
+    // Components are numbered band after band; each band's first number.
+    let mut first = Vec::with_capacity(nb);
+    let mut n = 0;
+    for (_, comps) in &bands {
+        first.push(n);
+        n += comps.len();
+    }
+    let mut parent: Vec<usize> = (0..n).collect();
+    // Join components 8-connected across each seam (the last row of a band and the first of
+    // the next); a set's root is its smallest number.
+    for b in 1..nb {
+        let (up_labels, down_labels) = (&bands[b - 1].0, &bands[b].0);
+        let above = &up_labels[up_labels.len() - w..];
+        let below = &down_labels[..w];
+        for (x, &lb) in below.iter().enumerate() {
+            if lb == 0 {
+                continue;
+            }
+            let neighbours = &above[x.saturating_sub(1)..=(x + 1).min(w - 1)];
+            for &la in neighbours.iter().filter(|&&a| a != 0) {
+                let (ra, rb) = (
+                    find(&mut parent, first[b - 1] + la as usize - 1),
+                    find(&mut parent, first[b] + lb as usize - 1),
+                );
+                let (lo, hi) = (ra.min(rb), ra.max(rb));
+                parent[hi] = lo;
+            }
         }
     }
-    let mut groups: Vec<Vec<u32>> = vec![Vec::new(); parent.len()];
-    for (i, pixels) in top.into_iter().chain(bottom).enumerate() {
+    let mut groups: Vec<Vec<u32>> = Vec::with_capacity(n);
+    for (_, comps) in bands {
+        groups.extend(comps);
+    }
+    // Each component's pixels go to its root's (the smallest index of its set), in index
+    // order; a component alone keeps its vector.
+    for i in 0..groups.len() {
         let r = find(&mut parent, i);
-        groups[r].extend(pixels);
+        if r != i {
+            let pixels = std::mem::take(&mut groups[i]);
+            groups[r].extend(pixels);
+        }
     }
     let step = (1usize << level) as f64;
     let (half, pixel_area) = (step / 2.0, step * step);
