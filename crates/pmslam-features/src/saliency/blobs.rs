@@ -492,7 +492,7 @@ fn extract_stable(
 }
 
 /// Stable regions per task at least in the parallel statistics.
-const PAR_REGION_CHUNK: usize = 32;
+const PAR_REGION_CHUNK: usize = 8;
 /// Stable regions below which their statistics are computed on the calling thread.
 const PAR_MIN_REGIONS: usize = 64;
 

@@ -497,6 +497,7 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     let kept_alone = |i: usize, v: f32| {
         v <= p.max_variation && nodes[i].area >= p.min_area && nodes[i].area <= p.max_area
     };
+    let mut keys64 = None;
     if parallel && m >= PAR_MIN_NODES {
         let var = &mut s.var;
         var.par_iter_mut().enumerate().with_min_len(PAR_CHUNK).for_each(|(i, v)| *v = var_of(i));
@@ -519,9 +520,24 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
                 ok
             })
             .collect();
-        s.keep.par_iter_mut().enumerate().with_min_len(PAR_CHUNK).for_each(|(i, k)| {
-            *k = parent_ok[i] && !below_child[i].load(Ordering::Relaxed) && kept_alone(i, var[i]);
-        });
+        let kept = |i: usize| {
+            parent_ok[i] && !below_child[i].load(Ordering::Relaxed) && kept_alone(i, var[i])
+        };
+        if p.disjoint && p.min_diversity <= 0.0 && m <= 1 << 24 {
+            // Only the disjoint selection reads the kept nodes: their keys directly.
+            keys64 = Some(
+                (0..m)
+                    .into_par_iter()
+                    .with_min_len(PAR_CHUNK)
+                    .filter(|&i| kept(i))
+                    .map(|i| key64(nodes, var, i))
+                    .collect(),
+            );
+        } else {
+            s.keep.par_iter_mut().enumerate().with_min_len(PAR_CHUNK).for_each(|(i, k)| {
+                *k = kept(i);
+            });
+        }
     } else {
         for (i, v) in s.var.iter_mut().enumerate() {
             *v = var_of(i);
@@ -568,7 +584,7 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
         }
     }
     if p.disjoint {
-        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside, parallel);
+        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside, parallel, keys64);
     }
     (0..m)
         .filter(|&i| s.keep[i])
@@ -589,6 +605,19 @@ fn nearest_kept(jump: &mut [u32], keep: &[bool], i: usize) -> u32 {
     a
 }
 
+/// The disjoint selection's key of node `i` (index below `2^24`).
+fn key64(nodes: &[Node], var: &[f32], i: usize) -> u64 {
+    (u64::from(var[i].to_bits()) << 32)
+        | (u64::from(LEVELS as u16 - 1 - nodes[i].level) << 24)
+        | i as u64
+}
+
+/// The nodes of `keys` (of [`key64`]) in key order.
+fn sorted_nodes(mut keys: Vec<u64>) -> Vec<u32> {
+    keys.sort_unstable();
+    keys.into_iter().map(|k| (k & 0xff_ffff) as u32).collect()
+}
+
 fn disjoint(
     nodes: &[Node],
     var: &[f32],
@@ -596,35 +625,32 @@ fn disjoint(
     blocked: &mut Vec<bool>,
     inside: &mut Vec<bool>,
     parallel: bool,
+    keys64: Option<Vec<u64>>,
 ) {
     // Variation (non-negative: its bits order like the values), then level (high first),
-    // then node, packed in one key.
-    let key = |i: usize| {
-        (u128::from(var[i].to_bits()) << 64)
-            | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
-            | i as u128
-    };
-    // The same keys packed in 64 bits when the node index fits in 24 (distinct keys: any
-    // sort gives the same order).
-    let cand: Vec<u128> = if nodes.len() <= 1 << 24 {
-        let mut c: Vec<u64> = (0..nodes.len())
-            .filter(|&i| keep[i])
-            .map(|i| {
-                (u64::from(var[i].to_bits()) << 32)
-                    | (u64::from(LEVELS as u16 - 1 - nodes[i].level) << 24)
-                    | i as u64
-            })
-            .collect();
-        c.sort_unstable();
-        c.into_iter().map(|k| key((k & 0xff_ffff) as usize)).collect()
-    } else {
-        let mut c: Vec<u128> = (0..nodes.len()).filter(|&i| keep[i]).map(key).collect();
-        if parallel {
-            c.par_sort_unstable()
-        } else {
-            c.sort_unstable()
+    // then node, packed in one key; 64 bits when the node index fits in 24 (distinct keys:
+    // any sort gives the same order). `keys64`: those of the kept nodes, already made.
+    let cand: Vec<u32> = match keys64 {
+        Some(c) => sorted_nodes(c),
+        None if nodes.len() <= 1 << 24 => sorted_nodes(
+            (0..nodes.len()).filter(|&i| keep[i]).map(|i| key64(nodes, var, i)).collect(),
+        ),
+        None => {
+            let mut c: Vec<u128> = (0..nodes.len())
+                .filter(|&i| keep[i])
+                .map(|i| {
+                    (u128::from(var[i].to_bits()) << 64)
+                        | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
+                        | i as u128
+                })
+                .collect();
+            if parallel {
+                c.par_sort_unstable()
+            } else {
+                c.sort_unstable()
+            }
+            c.into_iter().map(|k| k as u32).collect()
         }
-        c
     };
     keep.fill(false);
     // blocked[i]: i is an accepted region or one of its ancestors (an upward-closed set);
@@ -633,8 +659,8 @@ fn disjoint(
     blocked.resize(nodes.len(), false);
     inside.clear();
     inside.resize(nodes.len(), false);
-    for key in cand {
-        let i = key as u32 as usize;
+    for i in cand {
+        let i = i as usize;
         if blocked[i] {
             continue;
         }
