@@ -311,14 +311,17 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
     let (nodes, link) = (&mut s.joined, &mut s.link);
     let up_row = &top.pixel_node[(mid - 1) * w..mid * w];
     let down_row = &bottom.pixel_node[..w];
+    // The last pair joined: joining it again changes nothing (the merge is idempotent).
+    let mut last = (NONE, NONE);
     for (x, &a) in up_row.iter().enumerate() {
         if a == NONE {
             continue;
         }
         for &b in &down_row[x.saturating_sub(1)..=(x + 1).min(w - 1)] {
-            if b == NONE {
+            if b == NONE || (a, b) == last {
                 continue;
             }
+            last = (a, b);
             // Wilkinson's merge: walk the two ancestor chains up, threading each node of
             // one chain in below the first node of the other that is not above its level.
             let (mut x0, mut y0) = (canon(link, a), canon(link, b + nt));
