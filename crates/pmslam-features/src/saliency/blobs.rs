@@ -1,8 +1,6 @@
 //! Blobs from a saliency map: threshold (one cut, per-peak cuts, or maximally stable regions),
 //! 8-connected components, per-component statistics.
 
-use std::sync::atomic::{AtomicU32, Ordering};
-
 use rayon::prelude::*;
 
 use super::mser::{LEVELS, MserParams, MserScratch, Region, stable_regions};
@@ -310,15 +308,7 @@ pub(crate) fn extract(
     parallel: bool,
 ) -> Vec<Blob> {
     let (w, h) = (map.w, map.h);
-    // The largest value: the same in any order (a maximum).
-    let max = if parallel && map.data.len() >= PAR_MAX_PIXELS {
-        map.data
-            .par_chunks(PAR_MAX_PIXELS / 2)
-            .map(|c| c.iter().copied().fold(0.0f32, f32::max))
-            .reduce(|| 0.0, f32::max)
-    } else {
-        map.max()
-    };
+    let max = map.max();
     if w == 0 || h == 0 || !(max.is_finite() && max > 0.0) || intensity.w != w || intensity.h != h {
         return Vec::new();
     }
@@ -438,103 +428,46 @@ fn extract_stable(
     };
     let regions = stable_regions(map, max, &mp, &mut s.mser, parallel);
     let q = &s.mser.q;
-    // One region's blob from its pixels (filled with labels holding the region's number,
-    // unique in this call).
-    let blob_of_pixels = |pixels: &mut Vec<u32>, r: &Region| -> Option<Blob> {
-        let area = pixels.len() as f64 * pixel_area;
+    // One region's blob: flood fill of {q >= level} from its seed (labels hold the region's
+    // number, unique in this call), then its statistics.
+    let blob_of = |f: &mut Fill, k: usize, r: &Region| -> Option<Blob> {
+        let stamp = k as u32 + 1;
+        f.stack.clear();
+        f.pixels.clear();
+        f.labels[r.seed as usize] = stamp;
+        f.stack.push(r.seed);
+        while let Some(p) = f.stack.pop() {
+            f.pixels.push(p);
+            let (x, y) = ((p as usize) % w, (p as usize) / w);
+            for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
+                for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
+                    let qq = yy * w + xx;
+                    if f.labels[qq] != stamp && q[qq] >= r.level {
+                        f.labels[qq] = stamp;
+                        f.stack.push(qq as u32);
+                    }
+                }
+            }
+        }
+        let area = f.pixels.len() as f64 * pixel_area;
         // The cut in map units: level l holds values in [l, l + 1) * max / LEVELS.
         let t = f32::from(r.level) * max / LEVELS as f32;
-        let blob = statistics(map, intensity, pixels, t, params.centroid, step, half, area, full);
+        let blob =
+            statistics(map, intensity, &mut f.pixels, t, params.centroid, step, half, area, full);
         (blob.descriptor.intensity_std >= params.min_intensity_std).then_some(blob)
     };
-    if parallel && mp.disjoint && regions.len() >= PAR_MIN_REGIONS {
-        // Disjoint regions: no two fills meet, so one label plane serves all tasks (relaxed
-        // atomics only to share it; each pixel is written by one region's fill).
-        let labels: Vec<AtomicU32> = (0..w * h).map(|_| AtomicU32::new(0)).collect();
-        let mut blobs: Vec<Blob> = regions
-            .par_iter()
-            .enumerate()
-            .with_min_len(PAR_REGION_CHUNK)
-            .map_init(
-                || (Vec::new(), Vec::new()),
-                |(stack, pixels), (k, r)| {
-                    fill_region(q, w, h, r, k as u32 + 1, stack, pixels, |i, stamp| {
-                        let new = labels[i].load(Ordering::Relaxed) != stamp;
-                        if new {
-                            labels[i].store(stamp, Ordering::Relaxed);
-                        }
-                        new
-                    });
-                    blob_of_pixels(pixels, r)
-                },
-            )
-            .flatten()
-            .collect();
-        sort_blobs(&mut blobs, params);
-        return blobs;
-    }
+    // Sequential: per-task label planes cost as much as the statistics save (measured).
     let f = &mut s.fill;
     f.labels.clear();
     f.labels.resize(w * h, 0);
-    let labels = &mut f.labels;
-    let mut blobs: Vec<Blob> = regions
-        .iter()
-        .enumerate()
-        .filter_map(|(k, r)| {
-            fill_region(q, w, h, r, k as u32 + 1, &mut f.stack, &mut f.pixels, |i, stamp| {
-                std::mem::replace(&mut labels[i], stamp) != stamp
-            });
-            blob_of_pixels(&mut f.pixels, r)
-        })
-        .collect();
+    let mut blobs: Vec<Blob> =
+        regions.iter().enumerate().filter_map(|(k, r)| blob_of(f, k, r)).collect();
     sort_blobs(&mut blobs, params);
     blobs
 }
 
-/// Stable regions per task at least in the parallel statistics.
-const PAR_REGION_CHUNK: usize = 8;
-/// Stable regions below which their statistics are computed on the calling thread.
-const PAR_MIN_REGIONS: usize = 64;
-
-/// The pixels of region `r` (the 8-connected component of `{q >= r.level}` through its seed)
-/// into `pixels`, by a flood fill that marks a pixel with `mark(index, stamp)` (true when it
-/// was not marked with `stamp` before).
-#[allow(clippy::too_many_arguments, reason = "one private helper of `extract_stable`")]
-fn fill_region(
-    q: &[u16],
-    w: usize,
-    h: usize,
-    r: &Region,
-    stamp: u32,
-    stack: &mut Vec<u32>,
-    pixels: &mut Vec<u32>,
-    mut mark: impl FnMut(usize, u32) -> bool,
-) {
-    stack.clear();
-    pixels.clear();
-    mark(r.seed as usize, stamp);
-    stack.push(r.seed);
-    while let Some(p) = stack.pop() {
-        pixels.push(p);
-        let (x, y) = ((p as usize) % w, (p as usize) / w);
-        for yy in y.saturating_sub(1)..=(y + 1).min(h - 1) {
-            for xx in x.saturating_sub(1)..=(x + 1).min(w - 1) {
-                let qq = yy * w + xx;
-                if q[qq] >= r.level && mark(qq, stamp) {
-                    stack.push(qq as u32);
-                }
-            }
-        }
-    }
-}
-
-/// Map pixels from which the maximum is found on two tasks or more.
-const PAR_MAX_PIXELS: usize = 32 * 1024;
-
 /// Rows per band below which the banded labelling is not worth a task.
 const MIN_BAND_ROWS: usize = 32;
-/// Bands of the banded labelling at most.
-const MAX_BANDS: usize = 8;
 
 /// Strongest first; position, then area, break ties, so the order does not depend on how
 /// the components were found.
@@ -592,9 +525,7 @@ fn find(parent: &mut [usize], mut i: usize) -> usize {
     i
 }
 
-/// [`extract`] with a global threshold `t`, bands of rows labelled in parallel (more bands
-/// than threads, so that a band with much foreground does not hold the others up; the
-/// blobs do not depend on the bands).
+/// [`extract`] with a global threshold `t`, two bands labelled in parallel.
 fn extract_banded(
     map: &Plane,
     intensity: &Plane,
@@ -604,50 +535,30 @@ fn extract_banded(
     t: f32,
 ) -> Vec<Blob> {
     let (w, h) = (map.w, map.h);
-    let nb = (h / MIN_BAND_ROWS).clamp(1, MAX_BANDS);
-    let bands: Vec<(Vec<u32>, Vec<Vec<u32>>)> =
-        (0..nb).into_par_iter().map(|b| label_band(map, t, b * h / nb, (b + 1) * h / nb)).collect();
-    // Components are numbered band after band; each band's first number.
-    let mut first = Vec::with_capacity(nb);
-    let mut n = 0;
-    for (_, comps) in &bands {
-        first.push(n);
-        n += comps.len();
-    }
-    let mut parent: Vec<usize> = (0..n).collect();
-    // Join components 8-connected across each seam (the last row of a band and the first of
-    // the next); a set's root is its smallest number.
-    for b in 1..nb {
-        let (up_labels, down_labels) = (&bands[b - 1].0, &bands[b].0);
-        let above = &up_labels[up_labels.len() - w..];
-        let below = &down_labels[..w];
-        for (x, &lb) in below.iter().enumerate() {
-            if lb == 0 {
-                continue;
-            }
-            let neighbours = &above[x.saturating_sub(1)..=(x + 1).min(w - 1)];
-            for &la in neighbours.iter().filter(|&&a| a != 0) {
-                let (ra, rb) = (
-                    find(&mut parent, first[b - 1] + la as usize - 1),
-                    find(&mut parent, first[b] + lb as usize - 1),
-                );
-                let (lo, hi) = (ra.min(rb), ra.max(rb));
-                parent[hi] = lo;
-            }
+    let mid = h / 2;
+    let ((top_labels, top), (bottom_labels, bottom)) =
+        rayon::join(|| label_band(map, t, 0, mid), || label_band(map, t, mid, h));
+    let n_top = top.len();
+    let mut parent: Vec<usize> = (0..n_top + bottom.len()).collect();
+    // Join components 8-connected across the seam (rows mid - 1 and mid).
+    let above = &top_labels[(mid - 1) * w..mid * w];
+    let below = &bottom_labels[..w];
+    for (x, &b) in below.iter().enumerate() {
+        if b == 0 {
+            continue;
+        }
+        let neighbours = &above[x.saturating_sub(1)..=(x + 1).min(w - 1)];
+        for &a in neighbours.iter().filter(|&&a| a != 0) {
+            let (ra, rb) =
+                (find(&mut parent, a as usize - 1), find(&mut parent, n_top + b as usize - 1));
+            let (lo, hi) = (ra.min(rb), ra.max(rb));
+            parent[hi] = lo;
         }
     }
-    let mut groups: Vec<Vec<u32>> = Vec::with_capacity(n);
-    for (_, comps) in bands {
-        groups.extend(comps);
-    }
-    // Each component's pixels go to its root's (the smallest index of its set), in index
-    // order; a component alone keeps its vector.
-    for i in 0..groups.len() {
+    let mut groups: Vec<Vec<u32>> = vec![Vec::new(); parent.len()];
+    for (i, pixels) in top.into_iter().chain(bottom).enumerate() {
         let r = find(&mut parent, i);
-        if r != i {
-            let pixels = std::mem::take(&mut groups[i]);
-            groups[r].extend(pixels);
-        }
+        groups[r].extend(pixels);
     }
     let step = (1usize << level) as f64;
     let (half, pixel_area) = (step / 2.0, step * step);

@@ -7,8 +7,6 @@
 //! `(|R(l - Δ)| - |R(l)|) / |R(l)|` and a region is maximally stable when its variation is
 //! below its parent's and not above any child's (VLFeat's definition).
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use rayon::prelude::*;
 
 use super::plane::Plane;
@@ -99,6 +97,13 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
+/// The map's level of each pixel (`floor(v / max * LEVELS)`, clamped); `q` has the map's size.
+pub(crate) fn quantise(map: &Plane, max: f32, q: &mut Vec<u16>) {
+    let k = LEVELS as f32 / max;
+    q.clear();
+    q.extend(map.data.iter().map(|&v| ((v * k) as usize).min(LEVELS - 1) as u16));
+}
+
 /// Rows per band below which the map is not split.
 const MIN_BAND_ROWS: usize = 16;
 
@@ -129,38 +134,25 @@ fn regions_split_at(
     mid: usize,
 ) -> Vec<Region> {
     let (w, h) = (map.w, map.h);
-    // Each band quantises its own rows: `floor(v / max * LEVELS)`, clamped.
-    let k = LEVELS as f32 / max;
-    s.q.clear();
-    s.q.resize(w * h, 0);
-    let (q_top, q_bottom) = s.q.split_at_mut(mid * w);
-    let (m_top, m_bottom) = map.data.split_at(mid * w);
+    quantise(map, max, &mut s.q);
+    let q = &s.q;
     let [top, bottom] = &mut s.bands;
-    let band = |q: &mut [u16], m: &[f32], y0: usize, y1: usize, b: &mut Band| {
-        for (l, &v) in q.iter_mut().zip(m) {
-            *l = ((v * k) as usize).min(LEVELS - 1) as u16;
-        }
-        build_band(q, w, y0, y1, b);
-    };
     if parallel && mid < h {
-        rayon::join(
-            || band(q_top, m_top, 0, mid, top),
-            || band(q_bottom, m_bottom, mid, h, bottom),
-        );
+        rayon::join(|| build_band(q, w, 0, mid, top), || build_band(q, w, mid, h, bottom));
     } else {
-        band(q_top, m_top, 0, mid, top);
-        band(q_bottom, m_bottom, mid, h, bottom);
+        build_band(q, w, 0, mid, top);
+        build_band(q, w, mid, h, bottom);
     }
     join_bands(s, w, mid, h);
     canonical(s, p.min_diversity > 0.0);
     select(p, s, parallel)
 }
 
-/// The component tree of rows `y0..y1` alone (`q` their levels; pixel indices of the whole
-/// map).
+/// The component tree of rows `y0..y1` alone (pixel indices of the whole map).
 fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
     let n = w * (y1 - y0);
     let off = y0 * w;
+    let q = &q[off..off + n];
     let h = y1 - y0;
     // Counting sort by level, high to low; pixel index ascending within a level.
     b.start.clear();
@@ -285,21 +277,19 @@ fn canon(link: &mut [u32], mut i: u32) -> u32 {
 /// nodes follow the top's, and the two are joined at every 8-connected pair across the seam
 /// between rows `mid - 1` and `mid`.
 fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
-    let [top, bottom] = &mut s.bands;
+    let [top, bottom] = &s.bands;
     let nt = top.nodes.len() as u32;
-    // The top band's vectors become the joined ones (their old buffers go to the band, which
-    // clears them when it is next built).
-    std::mem::swap(&mut s.joined, &mut top.nodes);
+    s.joined.clear();
+    s.joined.extend(top.nodes.iter().copied());
     s.joined.extend(bottom.nodes.iter().map(|n| Node {
         parent: if n.parent == NONE { NONE } else { n.parent + nt },
         seed: n.seed + (mid * w) as u32,
         ..*n
     }));
-    std::mem::swap(&mut s.own, &mut top.own);
-    s.own.extend_from_slice(&bottom.own);
-    std::mem::swap(&mut s.min_px, &mut top.min_px);
-    s.min_px.extend_from_slice(&bottom.min_px);
-    let (top, bottom) = (&*top, &*bottom);
+    s.own.clear();
+    s.own.extend(top.own.iter().chain(&bottom.own).copied());
+    s.min_px.clear();
+    s.min_px.extend(top.min_px.iter().chain(&bottom.min_px).copied());
     // Same-level merges inside a band are links; a node's parent is read through them.
     s.link.clear();
     s.link.extend(
@@ -311,17 +301,14 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
     let (nodes, link) = (&mut s.joined, &mut s.link);
     let up_row = &top.pixel_node[(mid - 1) * w..mid * w];
     let down_row = &bottom.pixel_node[..w];
-    // The last pair joined: joining it again changes nothing (the merge is idempotent).
-    let mut last = (NONE, NONE);
     for (x, &a) in up_row.iter().enumerate() {
         if a == NONE {
             continue;
         }
         for &b in &down_row[x.saturating_sub(1)..=(x + 1).min(w - 1)] {
-            if b == NONE || (a, b) == last {
+            if b == NONE {
                 continue;
             }
-            last = (a, b);
             // Wilkinson's merge: walk the two ancestor chains up, threading each node of
             // one chain in below the first node of the other that is not above its level.
             let (mut x0, mut y0) = (canon(link, a), canon(link, b + nt));
@@ -408,7 +395,7 @@ fn canonical(s: &mut MserScratch, ordered: bool) {
     }
     // Within a level, by smallest pixel (distinct: regions of one level are disjoint).
     if ordered {
-        canonical_order(s, &mut by_level, &count);
+        canonical_order(s, &mut by_level);
     }
     s.rank.clear();
     s.rank.resize(m, NONE);
@@ -429,17 +416,18 @@ fn canonical(s: &mut MserScratch, ordered: bool) {
 }
 
 /// Sorts `by_level` (real nodes by level, high first) by level, then smallest pixel.
-fn canonical_order(s: &MserScratch, by_level: &mut [u32], starts: &[u32]) {
-    // `by_level` is already by level: sort each level's nodes by their smallest pixel (node
-    // index as a tie break, though the smallest pixels of one level are distinct).
-    let mut keys: Vec<u64> =
-        by_level.iter().map(|&i| (u64::from(s.min_px[i as usize]) << 32) | u64::from(i)).collect();
-    for seg in starts.windows(2) {
-        let part = &mut keys[seg[0] as usize..seg[1] as usize];
-        if part.len() > 1 {
-            part.sort_unstable();
-        }
-    }
+fn canonical_order(s: &MserScratch, by_level: &mut [u32]) {
+    // One sort of packed keys: level (high first), smallest pixel, node.
+    let mut keys: Vec<u128> = by_level
+        .iter()
+        .map(|&i| {
+            let n = &s.joined[i as usize];
+            (u128::from(LEVELS as u16 - 1 - n.level) << 64)
+                | (u128::from(s.min_px[i as usize]) << 32)
+                | u128::from(i)
+        })
+        .collect();
+    keys.sort_unstable();
     for (b, k) in by_level.iter_mut().zip(&keys) {
         *b = *k as u32;
     }
@@ -471,9 +459,7 @@ fn real_parent(nodes: &[Node], i: usize) -> u32 {
 }
 
 /// Nodes per task below which the variations are computed on the calling thread.
-const PAR_MIN_NODES: usize = 2048;
-/// Nodes per task at least.
-const PAR_CHUNK: usize = 1024;
+const PAR_MIN_NODES: usize = 4096;
 
 fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     let nodes = &s.nodes;
@@ -495,70 +481,31 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     };
     s.var.clear();
     s.var.resize(m, f32::INFINITY);
-    s.keep.clear();
-    s.keep.resize(m, false);
-    let kept_alone = |i: usize, v: f32| {
-        v <= p.max_variation && nodes[i].area >= p.min_area && nodes[i].area <= p.max_area
-    };
-    let mut keys64 = None;
     if parallel && m >= PAR_MIN_NODES {
-        let var = &mut s.var;
-        var.par_iter_mut().enumerate().with_min_len(PAR_CHUNK).for_each(|(i, v)| *v = var_of(i));
-        let var = &*var;
-        // A child whose variation is below its parent's makes the parent unstable (the same
-        // comparisons as the sequential `child_min`, so the same nodes are kept).
-        let below_child: Vec<AtomicBool> = (0..m).map(|_| AtomicBool::new(false)).collect();
-        let parent_ok: Vec<bool> = (0..m)
-            .into_par_iter()
-            .with_min_len(PAR_CHUNK)
-            .map(|i| {
-                let up = real_parent(nodes, i);
-                if up == NONE {
-                    return true;
-                }
-                let ok = var[i] < var[up as usize];
-                if ok {
-                    below_child[up as usize].store(true, Ordering::Relaxed);
-                }
-                ok
-            })
-            .collect();
-        let kept = |i: usize| {
-            parent_ok[i] && !below_child[i].load(Ordering::Relaxed) && kept_alone(i, var[i])
-        };
-        if p.disjoint && p.min_diversity <= 0.0 && m <= 1 << 24 {
-            // Only the disjoint selection reads the kept nodes: their keys directly.
-            keys64 = Some(
-                (0..m)
-                    .into_par_iter()
-                    .with_min_len(PAR_CHUNK)
-                    .filter(|&i| kept(i))
-                    .map(|i| key64(nodes, var, i))
-                    .collect(),
-            );
-        } else {
-            s.keep.par_iter_mut().enumerate().with_min_len(PAR_CHUNK).for_each(|(i, k)| {
-                *k = kept(i);
-            });
-        }
+        s.var.par_iter_mut().enumerate().for_each(|(i, v)| *v = var_of(i));
     } else {
         for (i, v) in s.var.iter_mut().enumerate() {
             *v = var_of(i);
         }
-        s.child_min.clear();
-        s.child_min.resize(m, f32::INFINITY);
-        for i in 0..m {
-            let up = real_parent(nodes, i);
-            if up != NONE {
-                s.child_min[up as usize] = s.child_min[up as usize].min(s.var[i]);
-            }
+    }
+    s.child_min.clear();
+    s.child_min.resize(m, f32::INFINITY);
+    for i in 0..m {
+        let up = real_parent(nodes, i);
+        if up != NONE {
+            s.child_min[up as usize] = s.child_min[up as usize].min(s.var[i]);
         }
-        for i in 0..m {
-            let up = real_parent(nodes, i);
-            let v = s.var[i];
-            let stable = v <= s.child_min[i] && (up == NONE || v < s.var[up as usize]);
-            s.keep[i] = stable && kept_alone(i, v);
-        }
+    }
+    s.keep.clear();
+    s.keep.resize(m, false);
+    for i in 0..m {
+        let up = real_parent(nodes, i);
+        let v = s.var[i];
+        let stable = v <= s.child_min[i] && (up == NONE || v < s.var[up as usize]);
+        s.keep[i] = stable
+            && v <= p.max_variation
+            && nodes[i].area >= p.min_area
+            && nodes[i].area <= p.max_area;
     }
     // Duplicates: a kept region whose nearest kept ancestor is barely larger; the one with
     // the larger variation goes (children come before parents in `nodes`). None when
@@ -566,9 +513,7 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     // jump[i]: an ancestor of i with no kept node strictly between (nodes only ever leave
     // the kept set, so the shortcuts stay valid).
     s.jump.clear();
-    if p.min_diversity > 0.0 {
-        s.jump.extend(nodes.iter().map(|n| n.parent));
-    }
+    s.jump.extend(nodes.iter().map(|n| n.parent));
     for i in (0..m).filter(|_| p.min_diversity > 0.0) {
         while s.keep[i] {
             let a = nearest_kept(&mut s.jump, &s.keep, i);
@@ -587,7 +532,7 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
         }
     }
     if p.disjoint {
-        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside, parallel, keys64);
+        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside);
     }
     (0..m)
         .filter(|&i| s.keep[i])
@@ -608,53 +553,24 @@ fn nearest_kept(jump: &mut [u32], keep: &[bool], i: usize) -> u32 {
     a
 }
 
-/// The disjoint selection's key of node `i` (index below `2^24`).
-fn key64(nodes: &[Node], var: &[f32], i: usize) -> u64 {
-    (u64::from(var[i].to_bits()) << 32)
-        | (u64::from(LEVELS as u16 - 1 - nodes[i].level) << 24)
-        | i as u64
-}
-
-/// The nodes of `keys` (of [`key64`]) in key order.
-fn sorted_nodes(mut keys: Vec<u64>) -> Vec<u32> {
-    keys.sort_unstable();
-    keys.into_iter().map(|k| (k & 0xff_ffff) as u32).collect()
-}
-
 fn disjoint(
     nodes: &[Node],
     var: &[f32],
     keep: &mut [bool],
     blocked: &mut Vec<bool>,
     inside: &mut Vec<bool>,
-    parallel: bool,
-    keys64: Option<Vec<u64>>,
 ) {
     // Variation (non-negative: its bits order like the values), then level (high first),
-    // then node, packed in one key; 64 bits when the node index fits in 24 (distinct keys:
-    // any sort gives the same order). `keys64`: those of the kept nodes, already made.
-    let cand: Vec<u32> = match keys64 {
-        Some(c) => sorted_nodes(c),
-        None if nodes.len() <= 1 << 24 => sorted_nodes(
-            (0..nodes.len()).filter(|&i| keep[i]).map(|i| key64(nodes, var, i)).collect(),
-        ),
-        None => {
-            let mut c: Vec<u128> = (0..nodes.len())
-                .filter(|&i| keep[i])
-                .map(|i| {
-                    (u128::from(var[i].to_bits()) << 64)
-                        | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
-                        | i as u128
-                })
-                .collect();
-            if parallel {
-                c.par_sort_unstable()
-            } else {
-                c.sort_unstable()
-            }
-            c.into_iter().map(|k| k as u32).collect()
-        }
-    };
+    // then node, packed in one key.
+    let mut cand: Vec<u128> = (0..nodes.len())
+        .filter(|&i| keep[i])
+        .map(|i| {
+            (u128::from(var[i].to_bits()) << 64)
+                | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
+                | i as u128
+        })
+        .collect();
+    cand.sort_unstable();
     keep.fill(false);
     // blocked[i]: i is an accepted region or one of its ancestors (an upward-closed set);
     // inside[i]: i is known to lie inside an accepted region.
@@ -662,8 +578,8 @@ fn disjoint(
     blocked.resize(nodes.len(), false);
     inside.clear();
     inside.resize(nodes.len(), false);
-    for i in cand {
-        let i = i as usize;
+    for key in cand {
+        let i = key as u32 as usize;
         if blocked[i] {
             continue;
         }
