@@ -127,7 +127,7 @@ impl Default for CostModel {
 
 /// The default coefficients (see [`CostModel`]): `cargo xtask calibrate fixtures/circle`.
 const CALIBRATED: [f64; TERMS] =
-    [7.835e-8, 1.110e-8, 3.380e-6, 1.910e-8, 6.336e-11, 3.889e-10, 6.471e-10];
+    [3.569e-8, 7.773e-9, 1.202e-6, 1.793e-8, 3.820e-11, 4.482e-11, 1.156e-10];
 
 impl CostModel {
     /// The coefficients as a vector, in the order of [`CostTerms::as_array`].
