@@ -96,7 +96,7 @@ impl CostTerms {
 ///
 /// The default coefficients were fitted with `cargo xtask calibrate fixtures/circle`
 /// (weighted least squares of the measured time, non-negative, relative error weighted
-/// equally on every frame) on this project's development machine; `docs/benchmarks.md`
+/// equally on every frame) on this project's development machine; `docs/pipeline.md`
 /// gives the date, the load and how well the model follows the measured time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CostModel {
