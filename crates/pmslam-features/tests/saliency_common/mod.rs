@@ -1,5 +1,6 @@
-//! Shared by the saliency test files: the peers' one-to-one repeatability
-//! (`../shared/peers/vision/repeatability.py`) and parameters from the environment.
+//! Shared by the test files: the peers' one-to-one repeatability
+//! (`../shared/peers/vision/repeatability.py`, used by the SURF and the saliency tests) and
+//! saliency parameters from the environment.
 #![allow(dead_code, reason = "each test file uses a part")]
 #![allow(clippy::unwrap_used, clippy::expect_used, reason = "tests")]
 
