@@ -836,25 +836,12 @@ impl Ekf {
                     s[(r, t)] += (0..5).map(|k| hr[k] * mt[columns[k]]).sum::<f64>();
                 }
             }
-            let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
-            let det = s[(0, 0)] * s[(1, 1)] - off * off;
-            if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
-                return Err(EkfError::NumericalFailure { id: measurement.id, det });
-            }
-            let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
-            let innovation = measurement.z - z_hat;
-            let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
-            let accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
+            let Gated { nis, accepted, g_nu, l00, l10, l11 } =
+                gate(&s, measurement, z_hat, self.config.gate_nis, gain_scale)?;
             results.push((nis, accepted));
             if !accepted {
                 continue;
             }
-            // x ← x + K ν with K = M G, G = s S⁻¹.
-            let g_nu = s_inv * innovation * gain_scale;
-            // S = L Lᵀ; W = w_scale · M L⁻ᵀ, i.e. each row w solves w Lᵀ = m.
-            let l00 = s[(0, 0)].sqrt();
-            let l10 = off / l00;
-            let l11 = (det / s[(0, 0)]).sqrt();
             let (w0, w1) = w_cols[2 * used * n..(2 * used + 2) * n].split_at_mut(n);
             let (inv_l00, inv_l11) = (1.0 / l00, 1.0 / l11);
             for ((((x, o0), o1), &mi0), &mi1) in
@@ -974,25 +961,12 @@ impl Ekf {
                         s[(r, t)] += dot5(hr, gather5(&m5, |m| m[t]));
                     }
                 }
-                let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
-                let det = s[(0, 0)] * s[(1, 1)] - off * off;
-                if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
-                    return Err(EkfError::NumericalFailure { id: measurement.id, det });
-                }
-                let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
-                let innovation = measurement.z - z_hat;
-                let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
-                let is_accepted = self.config.gate_nis.is_none_or(|gate| nis <= gate);
+                let Gated { nis, accepted: is_accepted, g_nu, l00, l10, l11 } =
+                    gate(&s, measurement, z_hat, self.config.gate_nis, gain_scale)?;
                 results.push((nis, is_accepted));
                 if !is_accepted {
                     continue;
                 }
-                // x ← x + K ν with K = M G, G = s S⁻¹.
-                let g_nu = s_inv * innovation * gain_scale;
-                // S = L Lᵀ; W = w_scale · M L⁻ᵀ, i.e. each row w solves w Lᵀ = m.
-                let l00 = s[(0, 0)].sqrt();
-                let l10 = off / l00;
-                let l11 = (det / s[(0, 0)]).sqrt();
                 let this = rows::Accepted {
                     columns,
                     h,
@@ -1150,6 +1124,45 @@ fn dot2(w: &[f64], c0: &[f64], c1: &[f64]) -> (f64, f64) {
         tb += x * y1;
     }
     (((a[0] + a[1]) + (a[2] + a[3])) + ta, ((b[0] + b[1]) + (b[2] + b[3])) + tb)
+}
+
+/// One measurement's innovation, gated: its NIS, the verdict, the mean's gain step
+/// `s S⁻¹ ν` (s the gain scale) and the Cholesky factor `S = L Lᵀ` (`l00`, `l10`, `l11`) from
+/// which `W = w_scale · M L⁻ᵀ` is solved row by row.
+struct Gated {
+    nis: f64,
+    accepted: bool,
+    g_nu: Vector2<f64>,
+    l00: f64,
+    l10: f64,
+    l11: f64,
+}
+
+/// The innovation covariance `s` (symmetrised) checked, inverted and applied: what both
+/// update paths do per measurement.
+fn gate(
+    s: &Matrix2<f64>,
+    measurement: &CheckedMeasurement,
+    z_hat: Vector2<f64>,
+    gate_nis: Option<f64>,
+    gain_scale: f64,
+) -> Result<Gated, EkfError> {
+    let off = 0.5 * (s[(0, 1)] + s[(1, 0)]);
+    let det = s[(0, 0)] * s[(1, 1)] - off * off;
+    if !(det > 0.0 && s[(0, 0)] > 0.0 && det.is_finite()) {
+        return Err(EkfError::NumericalFailure { id: measurement.id, det });
+    }
+    let s_inv = Matrix2::new(s[(1, 1)], -off, -off, s[(0, 0)]) / det;
+    let innovation = measurement.z - z_hat;
+    let nis = (innovation.transpose() * s_inv * innovation)[(0, 0)];
+    let accepted = gate_nis.is_none_or(|gate| nis <= gate);
+    // x ← x + K ν with K = M G, G = s S⁻¹.
+    let g_nu = s_inv * innovation * gain_scale;
+    // S = L Lᵀ; W = w_scale · M L⁻ᵀ, i.e. each row w solves w Lᵀ = m.
+    let l00 = s[(0, 0)].sqrt();
+    let l10 = off / l00;
+    let l11 = (det / s[(0, 0)]).sqrt();
+    Ok(Gated { nis, accepted, g_nu, l00, l10, l11 })
 }
 
 fn status_of(accepted: bool) -> MeasurementStatus {
