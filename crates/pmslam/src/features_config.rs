@@ -147,6 +147,20 @@ fn f32_or_off(s: &Section<'_>, key: &str, default: Option<f32>) -> Result<Option
     s.f64_or_off(key, default.map(f64::from)).map(|v| v.map(|v| v as f32))
 }
 
+/// An enum field given by name: `names` pairs each value with its name; an absent key keeps
+/// `current`.
+fn named<T: Copy + PartialEq>(
+    s: &Section<'_>,
+    key: &str,
+    current: T,
+    names: &[(&'static str, T)],
+) -> Result<T, KeyError> {
+    let choices: Vec<&str> = names.iter().map(|(n, _)| *n).collect();
+    let default = names.iter().find(|(_, v)| *v == current).map_or(choices[0], |(n, _)| *n);
+    let chosen = s.choice(key, default, &choices)?;
+    Ok(names.iter().find(|(n, _)| *n == chosen).map_or(current, |(_, v)| *v))
+}
+
 /// `[low, high]`, or `default` when absent.
 fn two_numbers(s: &Section<'_>, key: &str, default: [f64; 2]) -> Result<[f64; 2], KeyError> {
     let bad = || KeyError::new(s.key_path(key), "expected two numbers [low, high]");
@@ -207,28 +221,27 @@ impl FeaturesConfig {
         h.threshold = f32_or(s, "threshold", h.threshold)?;
         h.max_points = optional_usize(s, "max_points", h.max_points)?;
         h.max_offset = f32_or(s, "max_offset", h.max_offset)?;
-        let current = match h.scale_interpolation {
-            ScaleInterpolation::Linear => "linear",
-            ScaleInterpolation::LogLog => "loglog",
-            ScaleInterpolation::LogFit => "logfit",
-        };
-        h.scale_interpolation =
-            match s.choice("scale_interpolation", current, &["loglog", "linear", "logfit"])? {
-                "linear" => ScaleInterpolation::Linear,
-                "logfit" => ScaleInterpolation::LogFit,
-                _ => ScaleInterpolation::LogLog,
-            };
+        h.scale_interpolation = named(
+            s,
+            "scale_interpolation",
+            h.scale_interpolation,
+            &[
+                ("loglog", ScaleInterpolation::LogLog),
+                ("linear", ScaleInterpolation::Linear),
+                ("logfit", ScaleInterpolation::LogFit),
+            ],
+        )?;
         h.refine_scale = s.bool_or("refine_scale", h.refine_scale)?;
         h.refine_position = s.bool_or("refine_position", h.refine_position)?;
-        let orientation = match p.descriptor.orientation {
-            OrientationMethod::GradientSum => "gradient_sum",
-            OrientationMethod::SlidingWindow => "sliding_window",
-        };
-        p.descriptor.orientation =
-            match s.choice("orientation", orientation, &["gradient_sum", "sliding_window"])? {
-                "sliding_window" => OrientationMethod::SlidingWindow,
-                _ => OrientationMethod::GradientSum,
-            };
+        p.descriptor.orientation = named(
+            s,
+            "orientation",
+            p.descriptor.orientation,
+            &[
+                ("gradient_sum", OrientationMethod::GradientSum),
+                ("sliding_window", OrientationMethod::SlidingWindow),
+            ],
+        )?;
         p.descriptor.soft_binning = s.bool_or("soft_binning", p.descriptor.soft_binning)?;
         p.descriptor.upright = s.bool_or("upright", p.descriptor.upright)?;
         p.descriptor.exact_sampling = s.bool_or("exact_sampling", p.descriptor.exact_sampling)?;
@@ -286,14 +299,12 @@ impl FeaturesConfig {
         p.undecimated = s.bool_or("undecimated", p.undecimated)?;
         p.grid_level = s.usize_or("grid_level", p.grid_level)?;
         p.contrast_floor = f32_or(s, "contrast_floor", p.contrast_floor)?;
-        let norm = match p.normalisation {
-            MapNormalisation::Itti => "itti",
-            MapNormalisation::Range => "range",
-        };
-        p.normalisation = match s.choice("normalisation", norm, &["itti", "range"])? {
-            "range" => MapNormalisation::Range,
-            _ => MapNormalisation::Itti,
-        };
+        p.normalisation = named(
+            s,
+            "normalisation",
+            p.normalisation,
+            &[("itti", MapNormalisation::Itti), ("range", MapNormalisation::Range)],
+        )?;
         let w = &mut p.weights;
         w.intensity = f32_or(s, "intensity_weight", w.intensity)?;
         w.orientation = f32_or(s, "orientation_weight", w.orientation)?;
@@ -303,17 +314,16 @@ impl FeaturesConfig {
         b.min_area_px = s.f64_or("min_area_px", b.min_area_px)?;
         b.max_area_px = s.f64_or("max_area_px", b.max_area_px)?;
         b.max_blobs = optional_usize(s, "max_blobs", b.max_blobs)?;
-        let centroid = match b.centroid {
-            CentroidWeight::AboveThreshold => "above_threshold",
-            CentroidWeight::Saliency => "saliency",
-            CentroidWeight::Uniform => "uniform",
-        };
-        b.centroid =
-            match s.choice("centroid", centroid, &["above_threshold", "saliency", "uniform"])? {
-                "saliency" => CentroidWeight::Saliency,
-                "uniform" => CentroidWeight::Uniform,
-                _ => CentroidWeight::AboveThreshold,
-            };
+        b.centroid = named(
+            s,
+            "centroid",
+            b.centroid,
+            &[
+                ("above_threshold", CentroidWeight::AboveThreshold),
+                ("saliency", CentroidWeight::Saliency),
+                ("uniform", CentroidWeight::Uniform),
+            ],
+        )?;
         b.min_intensity_std = s.f64_or("min_intensity_std", b.min_intensity_std)?;
         p.parallel = s.bool_or("parallel", p.parallel)?;
         p.validate().map_err(|e| {
@@ -405,14 +415,12 @@ impl FeaturesConfig {
         p.appearance_weight = s.f64_or("appearance_weight", p.appearance_weight)?;
         p.confirm_after = u32_or(s, "confirm_after", p.confirm_after)?;
         p.max_missed = u32_or(s, "max_missed", p.max_missed)?;
-        let point = match p.point {
-            TrackPoint::GroundContact => "ground_contact",
-            TrackPoint::Centre => "centre",
-        };
-        p.point = match s.choice("point", point, &["ground_contact", "centre"])? {
-            "centre" => TrackPoint::Centre,
-            _ => TrackPoint::GroundContact,
-        };
+        p.point = named(
+            s,
+            "point",
+            p.point,
+            &[("ground_contact", TrackPoint::GroundContact), ("centre", TrackPoint::Centre)],
+        )?;
         p.validate().map_err(|e| at_key(s, &SALIENCY_TRACKER_KEYS, e))?;
         Ok(p)
     }
