@@ -4,28 +4,11 @@
 // Test and bench code: a panic (unwrap) is how a failure is reported.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
+mod common;
 
+use common::gravel;
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use image::GrayImage;
 use pmslam_features::surf::{IntegralImage, Matcher, MatcherParams, Surf, SurfParams};
-
-fn gravel() -> GrayImage {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/peers/vision/images/gravel.png");
-    match pmslam_features::gray::load_gray(&path) {
-        Ok(img) => img,
-        Err(e) => {
-            eprintln!("{e}; using a synthetic 512x512 texture");
-            GrayImage::from_fn(512, 512, |x, y| {
-                let (x, y) = (x as f32, y as f32);
-                image::Luma([(128.0
-                    + 60.0 * (x * 0.31).sin() * (y * 0.23).cos()
-                    + 40.0 * (x * 0.07 + y * 0.11).sin()) as u8])
-            })
-        }
-    }
-}
 
 /// The configuration the issue times: at most 1000 points.
 fn params() -> SurfParams {
