@@ -6,15 +6,14 @@
 //! Options: `--threshold T` (Hessian threshold, intensities in [0, 1]), `--max-points N`
 //! (keep the strongest N), `--octaves N`, `--initial-step N`, `--upright` (U-SURF),
 //! `--linear-scale` (Bay's linear sub-scale interpolation instead of log-log).
-// Until `main.rs` dispatches the `features` subcommand to `run`, only the tests call it.
-#![cfg_attr(not(test), allow(dead_code))]
 
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use pmslam::features::gray::load_gray;
-use pmslam::features::surf::{Descriptor, Keypoint, ScaleInterpolation, Surf, SurfParams};
+use pmslam::export::{Detector, write_features};
+use pmslam::features::saliency::SaliencyParams;
+use pmslam::features::surf::{ScaleInterpolation, SurfParams};
+use pmslam::features_config::FeaturesConfig;
 
 const USAGE: &str = "usage: cargo xtask features --detector surf|saliency IMAGE... --out DIR \
 [--threshold T] [--max-points N] [--octaves N] [--initial-step N] [--upright] [--linear-scale]";
@@ -83,99 +82,22 @@ fn parse(args: &[String]) -> anyhow::Result<Args> {
     Ok(Args { images, out, params, detector })
 }
 
-/// Runs the subcommand; `args` are the words after `features`.
+/// Runs the subcommand; `args` are the words after `features`. The work is
+/// [`pmslam::export::write_features`], as `pmslam features`; here the SURF options are flags
+/// and saliency runs the photograph preset (`SaliencyParams::default()`), the tuning the peers'
+/// images are scored with.
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     let args = parse(args)?;
-    if args.detector == "saliency" {
-        return run_saliency(&args);
-    }
-    let mut surf = Surf::new(args.params.clone())?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    for path in &args.images {
-        let image = load_gray(path)?;
-        let found = surf.detect_and_describe(&image);
-        let stem = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .with_context(|| format!("{}: no file name", path.display()))?;
-        let provenance =
-            format!("# pmslam-features surf {:?} on {}\n", args.params, path.display());
-        write_file(
-            &args.out.join(format!("{stem}.kp.csv")),
-            &keypoints_csv(&provenance, &found.keypoints),
-        )?;
-        write_file(
-            &args.out.join(format!("{stem}.desc.csv")),
-            &descriptors_csv(&provenance, &found.descriptors),
-        )?;
-        eprintln!("{}: {} points", path.display(), found.keypoints.len());
-    }
+    let features = FeaturesConfig {
+        surf: args.params,
+        saliency: SaliencyParams::default(),
+        ..FeaturesConfig::default()
+    };
+    let detector = if args.detector == "saliency" { Detector::Saliency } else { Detector::Surf };
+    write_features(detector, &features, &args.images, &args.out, |w| {
+        eprintln!("{}: {} features", w.image.display(), w.features);
+    })?;
     Ok(())
-}
-
-/// `--detector saliency`: default [`SaliencyParams`]; per image `<stem>.kp.csv` with the blob
-/// centroid as `x,y`, the equivalent radius `sqrt(area / pi)` as `scale`, `angle` -1 and the
-/// mean saliency as `response` (the SURF options do not apply).
-fn run_saliency(args: &Args) -> anyhow::Result<()> {
-    use pmslam::features::saliency::{Saliency, SaliencyParams};
-    let params = SaliencyParams::default();
-    let mut saliency = Saliency::new(params.clone())?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    for path in &args.images {
-        let blobs = saliency.detect(&load_gray(path)?);
-        let stem = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .with_context(|| format!("{}: no file name", path.display()))?;
-        let mut s = format!("# pmslam-features saliency {params:?} on {}\n", path.display());
-        s.push_str("x,y,scale,angle,response\n");
-        for b in &blobs {
-            let _ = writeln!(
-                s,
-                "{},{},{},-1,{:e}",
-                b.centroid[0],
-                b.centroid[1],
-                b.radius_px(),
-                b.mean_saliency
-            );
-        }
-        write_file(&args.out.join(format!("{stem}.kp.csv")), &s)?;
-        eprintln!("{}: {} blobs", path.display(), blobs.len());
-    }
-    Ok(())
-}
-
-fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
-    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
-}
-
-/// `x,y,scale,angle,response`; scale = 1.2 L / 9, angle in degrees [0, 360) or -1.
-fn keypoints_csv(provenance: &str, keypoints: &[Keypoint]) -> String {
-    let mut s = String::with_capacity(64 * (keypoints.len() + 2));
-    s.push_str(provenance);
-    s.push_str("x,y,scale,angle,response\n");
-    for kp in keypoints {
-        let angle = kp.angle.map_or(-1.0, |a| f64::from(a).to_degrees().rem_euclid(360.0));
-        let _ = writeln!(s, "{},{},{},{:.4},{:e}", kp.x, kp.y, kp.scale, angle, kp.response);
-    }
-    s
-}
-
-/// `d0,...,d63`, one row per keypoint.
-fn descriptors_csv(provenance: &str, descriptors: &[Descriptor]) -> String {
-    let mut s = String::with_capacity(64 * 10 * (descriptors.len() + 2));
-    s.push_str(provenance);
-    let header: Vec<String> = (0..64).map(|k| format!("d{k}")).collect();
-    s.push_str(&header.join(","));
-    s.push('\n');
-    for d in descriptors {
-        let row: Vec<String> = d.values.iter().map(|v| format!("{v}")).collect();
-        s.push_str(&row.join(","));
-        s.push('\n');
-    }
-    s
 }
 
 #[cfg(test)]
@@ -224,16 +146,5 @@ mod tests {
         assert!(err("--detector surf a.png").starts_with("--out is required"));
         assert!(err("--detector surf a.png --out d --threshold x").contains("not a number"));
         assert!(err("--detector surf a.png --out d --bogus").starts_with("unknown option --bogus"));
-    }
-
-    /// Runs the subcommand with the words of `PMSLAM_XTASK_FEATURES` (a stand-in for
-    /// `cargo xtask features ...` until main.rs dispatches to `run`):
-    /// `PMSLAM_XTASK_FEATURES="--detector surf ... --out DIR" cargo test -p xtask --release
-    /// features::tests::run_from_env -- --ignored`.
-    #[test]
-    #[ignore = "a command-line stand-in, not a test"]
-    fn run_from_env() {
-        let words = words(&std::env::var("PMSLAM_XTASK_FEATURES").unwrap_or_default());
-        run(&words).unwrap();
     }
 }

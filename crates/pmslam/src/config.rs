@@ -150,6 +150,24 @@ const CAMERA_KEYS: [&str; 8] = [
 const SECTIONS: [&str; 8] =
     ["camera", "measurement", "surf", "saliency", "ekf", "fis", "reconf", "metrics"];
 
+/// The text as a TOML table whose top-level keys are all known sections.
+fn sections(text: &str, path: &str) -> Result<toml::Table, ConfigError> {
+    let root: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Toml {
+        path: path.to_string(),
+        message: e.to_string().trim_end().to_string(),
+    })?;
+    if let Some(k) = root.keys().find(|k| !SECTIONS.contains(&k.as_str())) {
+        return Err(ConfigError::Key {
+            path: path.to_string(),
+            source: KeyError::new(
+                k.clone(),
+                format!("unknown section (expected one of: {})", SECTIONS.join(", ")),
+            ),
+        });
+    }
+    Ok(root)
+}
+
 impl Config {
     /// Reads and validates a configuration file.
     pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
@@ -159,19 +177,21 @@ impl Config {
         Config::from_toml_str(&text, &name)
     }
 
+    /// Reads only the feature sections (`[surf]`, `[saliency]` and their trackers) of a
+    /// configuration file, for tools that run a detector alone (`pmslam features`): the other
+    /// sections may be absent and are not checked, but an unknown section is refused.
+    pub fn features_from_file(path: &Path) -> Result<FeaturesConfig, ConfigError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Io { path: name.clone(), source })?;
+        let root = sections(&text, &name)?;
+        FeaturesConfig::from_root(&root).map_err(|source| ConfigError::Key { path: name, source })
+    }
+
     /// Parses and validates configuration text; `path` names it in errors.
     pub fn from_toml_str(text: &str, path: &str) -> Result<Config, ConfigError> {
-        let root: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Toml {
-            path: path.to_string(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let root = sections(text, path)?;
         let key = |source: KeyError| ConfigError::Key { path: path.to_string(), source };
-        if let Some(k) = root.keys().find(|k| !SECTIONS.contains(&k.as_str())) {
-            return Err(key(KeyError::new(
-                k.clone(),
-                format!("unknown section (expected one of: {})", SECTIONS.join(", ")),
-            )));
-        }
 
         let cam = Section::of(&root, "camera").map_err(key)?;
         cam.only(&CAMERA_KEYS).map_err(key)?;

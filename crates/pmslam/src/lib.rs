@@ -11,6 +11,8 @@
 //! - [`replay`]: the paper's experiment on a fixture (three variants) and the regression
 //!   comparison; [`signals`] (how the online error signals track the true error) and
 //!   [`calibrate`] (the modelled computation time fitted to the measured one).
+//! - [`export`]: SURF keypoints and descriptors or saliency blobs of single images, in the
+//!   CSV formats the peers' repeatability harness scores (`pmslam features`).
 //! - The leaf crates, re-exported: [`fuzzy`], [`depth`], [`ekf`], [`features`], [`reconf`],
 //!   [`sim`].
 //!
@@ -41,6 +43,7 @@ pub use pmslam_sim as sim;
 pub mod calibrate;
 pub mod config;
 pub mod dataset;
+pub mod export;
 pub mod features_config;
 pub mod pipeline;
 pub mod replay;

@@ -8,6 +8,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use pmslam::config::{Config, ErrorSource, TimeSource};
 use pmslam::dataset::Dataset;
+use pmslam::export::{Detector, write_features};
+use pmslam::features_config::FeaturesConfig;
 use pmslam::pipeline::{CostModel, Pipeline};
 use pmslam::run::{pose_of, run_dataset};
 
@@ -53,8 +55,57 @@ Examples:
 
 Exit status: 0 on success; 1 with a message naming the file, key or frame otherwise.";
 
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum DetectorArg {
+    /// SURF keypoints and 64-D descriptors ([surf] of the configuration).
+    Surf,
+    /// Visual-saliency blobs ([saliency] of the configuration).
+    Saliency,
+}
+
+const FEATURES_EXAMPLES: &str = "\
+Examples:
+  # SURF on the peers' images, then score them next to OpenCV's SIFT:
+  pmslam features --detector surf ../shared/peers/vision/images/*.png --out /tmp/kp-surf
+  cd ../shared/peers/vision && ../run.sh repeatability.py --batch /tmp/kp-surf --topk 1000
+
+  # Saliency blobs tuned for photographs rather than planetary frames:
+  pmslam features --detector saliency --config configs/photographs.toml IMAGE... --out /tmp/kp-sal
+
+Outputs per image <stem>.png: <stem>.kp.csv (x,y,scale,angle,response) and, for SURF,
+<stem>.desc.csv (d0..d63). Images are done in order; an unreadable one stops the command with
+its name, after the files of the images before it are complete.
+
+Exit status: 0 on success; 1 with a message naming the file or key otherwise.";
+
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Detect features on images and write them in the peers' CSV formats.
+    ///
+    /// The detector's tuning comes from the [surf] or [saliency] section of CONFIG (every key
+    /// optional, the other sections ignored; without --config, the defaults of
+    /// configs/default.toml, i.e. the SLAM's).
+    #[command(after_long_help = FEATURES_EXAMPLES)]
+    Features {
+        /// Which detector to run.
+        #[arg(long, value_enum)]
+        detector: DetectorArg,
+        /// Configuration file whose [surf] / [saliency] section tunes the detector.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Output folder (created if needed; existing files are overwritten).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Keep only the strongest N SURF points (overrides [surf] max_points).
+        #[arg(long, value_name = "N")]
+        max_points: Option<usize>,
+        /// No per-image lines on standard error.
+        #[arg(long)]
+        quiet: bool,
+        /// Images (PNG; 16-bit and colour are converted to 8-bit gray).
+        #[arg(required = true, value_name = "IMAGE")]
+        images: Vec<PathBuf>,
+    },
     /// Run the pipeline over a dataset folder (see docs/dataset-format.md).
     ///
     /// Writes, frame by frame, into OUT: trajectory.tum (the estimate, TUM format for evo),
@@ -89,6 +140,32 @@ enum Command {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Features { detector, config, out, max_points, quiet, images } => {
+            let mut features = match &config {
+                Some(path) => Config::features_from_file(path)?,
+                None => FeaturesConfig::default(),
+            };
+            if max_points.is_some() {
+                features.surf.hessian.max_points = max_points;
+            }
+            let detector = match detector {
+                DetectorArg::Surf => Detector::Surf,
+                DetectorArg::Saliency => Detector::Saliency,
+            };
+            let written = write_features(detector, &features, &images, &out, |w| {
+                if !quiet {
+                    eprintln!("{}: {} features", w.image.display(), w.features);
+                }
+            })?;
+            let total: usize = written.iter().map(|w| w.features).sum();
+            println!(
+                "{} images, {total} {} features, written to {}",
+                written.len(),
+                detector.name(),
+                out.display()
+            );
+            Ok(())
+        }
         Command::Run { config, dataset, out, time_source, error_source, only, quiet } => {
             let mut cfg = Config::from_file(&config)?;
             if let Some(t) = time_source {

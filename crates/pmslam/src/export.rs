@@ -1,0 +1,236 @@
+//! Features of single images, written in the CSV formats of the peers' harness
+//! (`../shared/peers/vision/README.md`), so that its `repeatability.py --batch DIR` scores
+//! pmslam's detectors next to OpenCV's, mahotas' and scikit-image's.
+//!
+//! Per image `<stem>.png`, [`write_features`] writes into the output folder:
+//! - `<stem>.kp.csv`: `x,y,scale,angle,response`, one row per feature, strongest first as the
+//!   detector returns them. SURF: `scale` = 1.2 L / 9 (the usual SURF σ, L the filter side),
+//!   `angle` in degrees [0, 360) or -1 when upright. Saliency blobs: the centroid, the
+//!   equivalent radius `sqrt(area / π)` as `scale`, `angle` -1 and the mean saliency as
+//!   `response`.
+//! - `<stem>.desc.csv` (SURF only): `d0,...,d63`, the unit descriptors in the same order.
+//!
+//! Each file starts with a `#` line naming the detector, its parameters and the image.
+//! Images are processed one after the other and each one's files are complete before the next
+//! image is read, so an error (a missing or corrupt image) leaves valid files for the images
+//! before it and names the one that failed.
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::features::FeatureError;
+use crate::features::gray::load_gray;
+use crate::features::saliency::{Blob, Saliency};
+use crate::features::surf::{Descriptor, Keypoint, Surf};
+use crate::features_config::FeaturesConfig;
+
+/// Which detector [`write_features`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Detector {
+    /// SURF keypoints and descriptors (`FeaturesConfig::surf`).
+    Surf,
+    /// Saliency blobs (`FeaturesConfig::saliency`).
+    Saliency,
+}
+
+impl Detector {
+    /// The name used on the command line and in the files' first line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Detector::Surf => "surf",
+            Detector::Saliency => "saliency",
+        }
+    }
+}
+
+/// What went wrong writing features; every variant names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ExportError {
+    /// The detector's parameters are invalid.
+    #[error("{0}")]
+    Parameters(#[source] FeatureError),
+    /// An image could not be read or decoded (the files of the images before it are written).
+    #[error("{0}")]
+    Image(#[source] FeatureError),
+    /// An image path has no usable file stem to name its outputs by.
+    #[error("{path}: no file name to name the outputs by")]
+    NoStem {
+        /// The image.
+        path: PathBuf,
+    },
+    /// Two images would write the same output files.
+    #[error("{first} and {second} both have the stem `{stem}`: their outputs would overwrite")]
+    SameStem {
+        /// The stem.
+        stem: String,
+        /// The first image with it.
+        first: PathBuf,
+        /// The second.
+        second: PathBuf,
+    },
+    /// An output could not be created or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// One image's outputs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Written {
+    /// The image.
+    pub image: PathBuf,
+    /// Features written.
+    pub features: usize,
+    /// The files written for it.
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs `detector` (tuned by `features`) on each of `images` in order and writes its CSV
+/// files into `out` (created if needed); `each` is called after each image's files are
+/// complete.
+///
+/// Every image's stem is checked before any image is read, so two images that would
+/// overwrite each other's outputs are refused up front.
+///
+/// # Errors
+/// [`ExportError`], naming the image or file; the outputs of the images before a failing one
+/// are complete.
+pub fn write_features(
+    detector: Detector,
+    features: &FeaturesConfig,
+    images: &[PathBuf],
+    out: &Path,
+    mut each: impl FnMut(&Written),
+) -> Result<Vec<Written>, ExportError> {
+    let stems = stems(images)?;
+    std::fs::create_dir_all(out)
+        .map_err(|source| ExportError::Io { path: out.to_path_buf(), source })?;
+    let mut written = Vec::with_capacity(images.len());
+    match detector {
+        Detector::Surf => {
+            let mut surf = Surf::new(features.surf.clone()).map_err(ExportError::Parameters)?;
+            for (path, stem) in images.iter().zip(&stems) {
+                let image = load_gray(path).map_err(ExportError::Image)?;
+                let found = surf.detect_and_describe(&image);
+                let head = header(detector, &features.surf, path);
+                let kp = out.join(format!("{stem}.kp.csv"));
+                let desc = out.join(format!("{stem}.desc.csv"));
+                write(&kp, &keypoints_csv(&head, &found.keypoints))?;
+                write(&desc, &descriptors_csv(&head, &found.descriptors))?;
+                let w = Written {
+                    image: path.clone(),
+                    features: found.keypoints.len(),
+                    files: vec![kp, desc],
+                };
+                each(&w);
+                written.push(w);
+            }
+        }
+        Detector::Saliency => {
+            let mut saliency =
+                Saliency::new(features.saliency.clone()).map_err(ExportError::Parameters)?;
+            for (path, stem) in images.iter().zip(&stems) {
+                let blobs = saliency.detect(&load_gray(path).map_err(ExportError::Image)?);
+                let head = header(detector, &features.saliency, path);
+                let kp = out.join(format!("{stem}.kp.csv"));
+                write(&kp, &blobs_csv(&head, &blobs))?;
+                let w = Written { image: path.clone(), features: blobs.len(), files: vec![kp] };
+                each(&w);
+                written.push(w);
+            }
+        }
+    }
+    Ok(written)
+}
+
+/// The file stems of `images`, refused when one is missing or two are equal.
+fn stems(images: &[PathBuf]) -> Result<Vec<String>, ExportError> {
+    let mut seen: HashMap<String, &PathBuf> = HashMap::new();
+    let mut stems = Vec::with_capacity(images.len());
+    for path in images {
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .filter(|s| !s.is_empty())
+            .ok_or_else(|| ExportError::NoStem { path: path.clone() })?
+            .to_owned();
+        if let Some(first) = seen.insert(stem.clone(), path) {
+            return Err(ExportError::SameStem { stem, first: first.clone(), second: path.clone() });
+        }
+        stems.push(stem);
+    }
+    Ok(stems)
+}
+
+fn header(detector: Detector, params: &impl std::fmt::Debug, image: &Path) -> String {
+    format!("# pmslam {} {params:?} on {}\n", detector.name(), image.display())
+}
+
+/// Writes `text` to a temporary sibling and renames it over `path`: a reader never sees a
+/// half-written file.
+fn write(path: &Path, text: &str) -> Result<(), ExportError> {
+    let io = |source| ExportError::Io { path: path.to_path_buf(), source };
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".part");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// `x,y,scale,angle,response` after `head`; `angle` in degrees [0, 360) or -1.
+#[must_use]
+pub fn keypoints_csv(head: &str, keypoints: &[Keypoint]) -> String {
+    let mut s = String::with_capacity(head.len() + 64 * (keypoints.len() + 1));
+    s.push_str(head);
+    s.push_str("x,y,scale,angle,response\n");
+    for kp in keypoints {
+        let angle = kp.angle.map_or(-1.0, |a| f64::from(a).to_degrees().rem_euclid(360.0));
+        let _ = writeln!(s, "{},{},{},{:.4},{:e}", kp.x, kp.y, kp.scale, angle, kp.response);
+    }
+    s
+}
+
+/// `d0,...,d63` after `head`, one row per descriptor.
+#[must_use]
+pub fn descriptors_csv(head: &str, descriptors: &[Descriptor]) -> String {
+    let mut s = String::with_capacity(head.len() + 640 * (descriptors.len() + 1));
+    s.push_str(head);
+    for k in 0..crate::features::surf::DESCRIPTOR_LEN {
+        let _ = write!(s, "{}d{k}", if k == 0 { "" } else { "," });
+    }
+    s.push('\n');
+    for d in descriptors {
+        for (k, v) in d.values.iter().enumerate() {
+            let _ = write!(s, "{}{v}", if k == 0 { "" } else { "," });
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Blobs as keypoints after `head`: centroid, equivalent radius, -1, mean saliency.
+#[must_use]
+pub fn blobs_csv(head: &str, blobs: &[Blob]) -> String {
+    let mut s = String::with_capacity(head.len() + 64 * (blobs.len() + 1));
+    s.push_str(head);
+    s.push_str("x,y,scale,angle,response\n");
+    for b in blobs {
+        let _ = writeln!(
+            s,
+            "{},{},{},-1,{:e}",
+            b.centroid[0],
+            b.centroid[1],
+            b.radius_px(),
+            b.mean_saliency
+        );
+    }
+    s
+}
