@@ -27,8 +27,14 @@ mod key {
 
 /// The `[camera]` section of the configuration, unvalidated: plain fields named exactly like the
 /// TOML keys (degrees for angles, metres for lengths). Turn it into a [`Camera`] with
-/// [`Camera::new`].
+/// [`Camera::new`]. With the `serde` feature it (de)serialises as exactly those keys, refusing
+/// any other.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct CameraParams {
     /// Height of the camera centre above the ground plane, m (> 0).
     pub height_m: f64,

@@ -207,7 +207,7 @@ pub fn write_dataset(scene: &Scene, dir: &Path, progress: &(dyn Fn() + Sync)) ->
         odometry: ODOMETRY_FILE.into(),
         ground_truth: Some(GROUND_TRUTH_FILE.into()),
         boulders: Some(BOULDERS_FILE.into()),
-        camera: recipe.camera.clone(),
+        camera: recipe.camera,
         source: Some(Source {
             generator: format!("pmslam-sim {}", env!("CARGO_PKG_VERSION")),
             recipe_hash: Some(format!("{:016x}", cache_key(recipe)?)),

@@ -31,7 +31,7 @@
 use std::path::PathBuf;
 
 use image::GrayImage;
-use pmslam_depth::{Camera, CameraParams, DepthError};
+use pmslam_depth::{Camera, DepthError};
 
 pub mod dataset;
 mod noise;
@@ -98,27 +98,6 @@ pub enum Error {
     },
 }
 
-impl recipe::CameraSection {
-    /// The `pmslam-depth` parameters of this section (field for field).
-    pub fn params(&self) -> CameraParams {
-        CameraParams {
-            height_m: self.height_m,
-            pitch_deg: self.pitch_deg,
-            hfov_deg: self.hfov_deg,
-            vfov_deg: self.vfov_deg,
-            width_px: self.width_px,
-            height_px: self.height_px,
-            mount_x_m: self.mount_x_m,
-            mount_y_m: self.mount_y_m,
-        }
-    }
-
-    /// The validated camera.
-    pub fn camera(&self) -> Result<Camera, Error> {
-        Ok(Camera::new(self.params())?)
-    }
-}
-
 /// A built scene: the recipe, its paths, its terrain and a renderer for its camera.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -142,7 +121,7 @@ impl Scene {
         recipe.validate()?;
         let paths = Paths::from_recipe(&recipe)?;
         let terrain = Terrain::generate_inner(&recipe, &paths.commanded, leave_out_boulder)?;
-        let camera = recipe.camera.camera()?;
+        let camera = Camera::new(recipe.camera)?;
         let renderer = Renderer::new(
             camera,
             &terrain,

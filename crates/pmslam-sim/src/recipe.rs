@@ -111,43 +111,11 @@ pub struct SunSection {
     pub elevation_deg: f64,
 }
 
-/// `[camera]`: the keys of `[camera]` in `configs/default.toml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CameraSection {
-    /// Height of the optical centre above the ground under the rover, metres.
-    pub height_m: f64,
-    /// Downward pitch of the optical axis, degrees.
-    pub pitch_deg: f64,
-    /// Horizontal field of view, degrees.
-    pub hfov_deg: f64,
-    /// Vertical field of view, degrees.
-    pub vfov_deg: f64,
-    /// Image width, pixels.
-    pub width_px: u32,
-    /// Image height, pixels.
-    pub height_px: u32,
-    /// Camera position on the rover, forward of the reference point, metres.
-    pub mount_x_m: f64,
-    /// Camera position on the rover, left of the reference point, metres.
-    pub mount_y_m: f64,
-}
-
-impl Default for CameraSection {
-    /// The paper's camera (§4.2): 2 m high, 30° pitch, 30°x30° FOV, 512x512.
-    fn default() -> Self {
-        Self {
-            height_m: 2.0,
-            pitch_deg: 30.0,
-            hfov_deg: 30.0,
-            vfov_deg: 30.0,
-            width_px: 512,
-            height_px: 512,
-            mount_x_m: 0.0,
-            mount_y_m: 0.0,
-        }
-    }
-}
+/// `[camera]`: the keys of `[camera]` in `configs/default.toml`, the camera crate's own
+/// parameters (one definition for the recipe, the dataset manifest and the pipeline's
+/// configuration). The default is the paper's camera (§4.2): 2 m high, 30° pitch, 30°x30°
+/// FOV, 512x512.
+pub type CameraSection = pmslam_depth::CameraParams;
 
 /// The shape of a commanded path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -379,7 +347,7 @@ impl Recipe {
             );
         }
 
-        self.camera.validate()?;
+        validate_camera(&self.camera)?;
 
         let r = &self.render;
         in_range("render.brightness", r.brightness, 0.0, 1.0, false, true)?;
@@ -423,35 +391,34 @@ impl Recipe {
     }
 }
 
-impl CameraSection {
-    /// Range checks (the camera crate checks again when the camera is built).
-    pub fn validate(&self) -> Result<(), Error> {
-        positive("camera.height_m", self.height_m)?;
-        in_range("camera.pitch_deg", self.pitch_deg, -90.0, 90.0, true, true)?;
-        in_range("camera.hfov_deg", self.hfov_deg, 0.0, 180.0, false, false)?;
-        in_range("camera.vfov_deg", self.vfov_deg, 0.0, 180.0, false, false)?;
-        for (key, v) in [("camera.width_px", self.width_px), ("camera.height_px", self.height_px)] {
-            if !(2..=MAX_IMAGE_SIDE_PX).contains(&v) {
-                return invalid(key, format!("expected 2..={MAX_IMAGE_SIDE_PX}, found {v}"));
-            }
+/// The recipe's checks of its camera: ranges (the camera crate checks again when the camera is
+/// built), a frame size the renderer takes, and a view entirely below the horizon.
+pub fn validate_camera(cam: &CameraSection) -> Result<(), Error> {
+    positive("camera.height_m", cam.height_m)?;
+    in_range("camera.pitch_deg", cam.pitch_deg, -90.0, 90.0, true, true)?;
+    in_range("camera.hfov_deg", cam.hfov_deg, 0.0, 180.0, false, false)?;
+    in_range("camera.vfov_deg", cam.vfov_deg, 0.0, 180.0, false, false)?;
+    for (key, v) in [("camera.width_px", cam.width_px), ("camera.height_px", cam.height_px)] {
+        if !(2..=MAX_IMAGE_SIDE_PX).contains(&v) {
+            return invalid(key, format!("expected 2..={MAX_IMAGE_SIDE_PX}, found {v}"));
         }
-        finite("camera.mount_x_m", self.mount_x_m)?;
-        finite("camera.mount_y_m", self.mount_y_m)?;
-        // Every pixel must look below the horizon, or the frame would show the (black) sky and
-        // Direct Depth would have no ground point for it.
-        let top_depression = self.pitch_deg - self.vfov_deg / 2.0;
-        if top_depression <= 0.5 {
-            return invalid(
-                "camera.pitch_deg",
-                format!(
-                    "the top image row looks {:.1}° below the horizon (pitch_deg - vfov_deg / 2); \
-                     it must look more than 0.5° down",
-                    top_depression
-                ),
-            );
-        }
-        Ok(())
     }
+    finite("camera.mount_x_m", cam.mount_x_m)?;
+    finite("camera.mount_y_m", cam.mount_y_m)?;
+    // Every pixel must look below the horizon, or the frame would show the (black) sky and
+    // Direct Depth would have no ground point for it.
+    let top_depression = cam.pitch_deg - cam.vfov_deg / 2.0;
+    if top_depression <= 0.5 {
+        return invalid(
+            "camera.pitch_deg",
+            format!(
+                "the top image row looks {:.1}° below the horizon (pitch_deg - vfov_deg / 2); \
+                 it must look more than 0.5° down",
+                top_depression
+            ),
+        );
+    }
+    Ok(())
 }
 
 /// E[r²] of the truncated power law with cumulative N(> r) ∝ r^-b on [lo, hi].

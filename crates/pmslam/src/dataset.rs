@@ -235,7 +235,7 @@ impl Dataset {
 
     /// The camera, as `pmslam-depth` parameters (validate with `Camera::new`).
     pub fn camera_params(&self) -> CameraParams {
-        self.manifest.camera.params()
+        self.manifest.camera
     }
 
     /// Commanded odometry, one row per frame.
