@@ -188,12 +188,19 @@ fn write(path: &Path, text: &str) -> Result<(), ExportError> {
 /// `x,y,scale,angle,response` after `head`; `angle` in degrees [0, 360) or -1.
 #[must_use]
 pub fn keypoints_csv(head: &str, keypoints: &[Keypoint]) -> String {
-    let mut s = String::with_capacity(head.len() + 64 * (keypoints.len() + 1));
-    s.push_str(head);
-    s.push_str("x,y,scale,angle,response\n");
-    for kp in keypoints {
+    points_table(head, keypoints, |s, kp| {
         let angle = kp.angle.map_or(-1.0, |a| f64::from(a).to_degrees().rem_euclid(360.0));
         let _ = writeln!(s, "{},{},{},{:.4},{:e}", kp.x, kp.y, kp.scale, angle, kp.response);
+    })
+}
+
+/// `head`, the header `x,y,scale,angle,response`, then `row` writes each item's line.
+fn points_table<T>(head: &str, items: &[T], row: impl Fn(&mut String, &T)) -> String {
+    let mut s = String::with_capacity(head.len() + 64 * (items.len() + 1));
+    s.push_str(head);
+    s.push_str("x,y,scale,angle,response\n");
+    for item in items {
+        row(&mut s, item);
     }
     s
 }
@@ -219,18 +226,8 @@ pub fn descriptors_csv(head: &str, descriptors: &[Descriptor]) -> String {
 /// Blobs as keypoints after `head`: centroid, equivalent radius, -1, mean saliency.
 #[must_use]
 pub fn blobs_csv(head: &str, blobs: &[Blob]) -> String {
-    let mut s = String::with_capacity(head.len() + 64 * (blobs.len() + 1));
-    s.push_str(head);
-    s.push_str("x,y,scale,angle,response\n");
-    for b in blobs {
-        let _ = writeln!(
-            s,
-            "{},{},{},-1,{:e}",
-            b.centroid[0],
-            b.centroid[1],
-            b.radius_px(),
-            b.mean_saliency
-        );
-    }
-    s
+    points_table(head, blobs, |s, b| {
+        let [x, y] = b.centroid;
+        let _ = writeln!(s, "{x},{y},{},-1,{:e}", b.radius_px(), b.mean_saliency);
+    })
 }
