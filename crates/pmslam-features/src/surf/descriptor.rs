@@ -4,7 +4,7 @@ use std::f32::consts::{PI, TAU};
 
 use rayon::prelude::*;
 
-use super::{IntegralImage, Keypoint};
+use super::{IntegralImage, Keypoint, simd};
 use crate::FeatureError;
 
 /// Orientation: Haar responses are sampled within this radius, in units of the scale `s`.
@@ -374,7 +374,7 @@ impl SurfDescriptor {
         let half = s / 2.0;
         let mut cell = [[0.0f32; CELLS]; CELLS];
         if self.params.exact_sampling {
-            exact_cells(integral, kp, s, sin, cos, half, &mut cell);
+            exact_cells(integral, kp, s, sin, cos, half, &mut cell, false);
         } else {
             // Bay et al.: whole-pixel cells of side round(s) at rounded positions.
             let side = (s.round() as isize).max(1);
@@ -508,6 +508,7 @@ fn exact_cells(
     cos: f32,
     half: f32,
     cell: &mut [[f32; CELLS]; CELLS],
+    force_portable: bool,
 ) {
     let (w, h) = (integral.width(), integral.height());
     let stride = integral.stride();
@@ -516,6 +517,27 @@ fn exact_cells(
     // cx = kp.x + cos ou - sin ov, cy = kp.y + sin ou + cos ov, evaluated left to right.
     let px: [f32; CELLS] = std::array::from_fn(|a| kp.x + cos * off[a]);
     let py: [f32; CELLS] = std::array::from_fn(|a| kp.y + sin * off[a]);
+    if !force_portable {
+        // The same values in lanes of eight (padding lanes repeat the last column).
+        let pad = |p: &[f32; CELLS]| -> [f32; simd::ROW_LANES] {
+            std::array::from_fn(|a| p[a.min(CELLS - 1)])
+        };
+        let (px, py) = (pad(&px), pad(&py));
+        let lattice = simd::CellLattice {
+            data: d,
+            width: w,
+            height: h,
+            px: &px,
+            py: &py,
+            off: &off,
+            sin,
+            cos,
+            half,
+        };
+        if simd::exact_cells(&lattice, cell) {
+            return;
+        }
+    }
     // Every row overwrites all of these: initialised once per point.
     let mut ex = [0.0f32; EDGES];
     let mut ey = [0.0f32; EDGES];
@@ -697,6 +719,51 @@ mod tests {
                     let (i, f) = Corner::axis(e[k], n);
                     assert_eq!((idx[k], frac[k].to_bits()), (3 * i, f.to_bits()), "{} {n}", e[k]);
                 }
+            }
+        }
+    }
+
+    /// A noise texture and its table (tests of the vector kernels).
+    fn noise_table(w: u32, h: u32, seed: u64) -> IntegralImage {
+        let mut state = seed | 1;
+        let img = image::GrayImage::from_fn(w, h, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            image::Luma([(state >> 56) as u8])
+        });
+        IntegralImage::from_gray(&img)
+    }
+
+    #[test]
+    fn vector_cells_equal_the_portable_cells_bit_for_bit() {
+        // Points inside, across the border and outside, at many scales and angles; on a CPU
+        // without AVX2 both runs take the portable path.
+        let table = noise_table(67, 45, 0x9e37_79b9_7f4a_7c15);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for _ in 0..400 {
+            let kp = Keypoint {
+                x: next() * 100.0 - 16.0,
+                y: next() * 80.0 - 16.0,
+                scale: 0.3 + next() * 5.0,
+                response: 1.0,
+                laplacian_positive: true,
+                angle: None,
+                octave: 0,
+            };
+            let (sin, cos) = (next() * TAU).sin_cos();
+            let s = kp.scale;
+            let (mut fast, mut portable) = ([[0.0f32; CELLS]; CELLS], [[0.0f32; CELLS]; CELLS]);
+            exact_cells(&table, &kp, s, sin, cos, s / 2.0, &mut fast, false);
+            exact_cells(&table, &kp, s, sin, cos, s / 2.0, &mut portable, true);
+            for (a, b) in fast.iter().flatten().zip(portable.iter().flatten()) {
+                assert_eq!(a.to_bits(), b.to_bits(), "{kp:?}");
             }
         }
     }

@@ -9,6 +9,7 @@ mod descriptor;
 mod hessian;
 mod integral;
 mod matcher;
+mod simd;
 
 use image::GrayImage;
 
