@@ -182,14 +182,6 @@ impl<'a> View<'a> {
     }
 }
 
-/// Per-thread row buffers for the box sums.
-#[derive(Debug, Default)]
-struct RowScratch {
-    dxx: Vec<i32>,
-    dyy: Vec<i32>,
-    dxy: Vec<i32>,
-}
-
 /// The Fast-Hessian detector with its reusable response layers.
 ///
 /// Runs on the current rayon pool (rows of each layer and of the suppression in parallel);
@@ -198,6 +190,8 @@ struct RowScratch {
 pub struct FastHessian {
     params: HessianParams,
     layers: Vec<Layer>,
+    /// The integral table split by column phase for the current octave's step (> 1).
+    phases: PhaseTable,
 }
 
 /// Filter side of layer `i` of octave `o`.
@@ -213,7 +207,7 @@ impl FastHessian {
     /// When a parameter is out of range (see [`HessianParams::validate`]).
     pub fn new(params: HessianParams) -> Result<Self, FeatureError> {
         params.validate()?;
-        Ok(Self { params, layers: Vec::new() })
+        Ok(Self { params, layers: Vec::new(), phases: PhaseTable::default() })
     }
 
     /// The parameters.
@@ -272,6 +266,9 @@ impl FastHessian {
         for octave in 0..self.params.octaves {
             let step = self.params.initial_step << octave;
             let first_new = if octave == 0 { 0 } else { 2 };
+            if step > 1 {
+                self.phases.build(integral, step);
+            }
             for i in first_new..LAYERS_PER_OCTAVE {
                 let layer = &mut self.layers[Self::layer_index(octave, i)];
                 let side = filter_side(octave, i);
@@ -292,7 +289,7 @@ impl FastHessian {
                     layer.det.clear();
                     layer.det.resize(cols * rows, 0.0);
                 }
-                fill_layer(layer, integral);
+                fill_layer(layer, integral, &self.phases, super::simd::avx2());
             }
         }
     }
@@ -546,6 +543,32 @@ fn det_from_nodes(
     (dxx * norm) * (dyy * norm) - (w * dxy * norm).powi(2)
 }
 
+/// [`det_at`] at each `(x, y, side)`, four at a time with AVX2 (the same bits); `None` when
+/// the vector kernel is unavailable.
+fn dets_at_lanes<const N: usize>(
+    integral: &IntegralImage,
+    points: [(f64, f64, f64); N],
+) -> Option<[f64; N]> {
+    let mut out = [0.0f64; N];
+    for start in (0..N).step_by(4) {
+        // Lanes past the end repeat the last point.
+        let lane = |k: usize| points[(start + k).min(N - 1)];
+        let lanes: [(f64, f64, f64); 4] = std::array::from_fn(lane);
+        let dets = super::simd::det_lanes(
+            integral.data(),
+            integral.width(),
+            integral.height(),
+            lanes.map(|p| p.0),
+            lanes.map(|p| p.1),
+            lanes.map(|p| p.2),
+        )?;
+        for (o, d) in out[start..].iter_mut().zip(dets) {
+            *o = d;
+        }
+    }
+    Some(out)
+}
+
 /// Samples each side of the interpolated size in [`refined_scale`].
 const REFINE_SAMPLES: i32 = 4;
 /// Ratio of successive filter sizes in [`refined_scale`].
@@ -573,9 +596,10 @@ fn refined_scale(integral: &IntegralImage, p: &Keypoint) -> f32 {
     let ratio_ln = REFINE_RATIO.ln();
     let l0 = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
     let (x, y) = (f64::from(p.x), f64::from(p.y));
-    let dets: [f64; N] = std::array::from_fn(|k| {
-        det_at(integral, x, y, l0 * ((k as f64 - f64::from(REFINE_SAMPLES)) * ratio_ln).exp())
-    });
+    let sides: [f64; N] =
+        std::array::from_fn(|k| l0 * ((k as f64 - f64::from(REFINE_SAMPLES)) * ratio_ln).exp());
+    let dets = dets_at_lanes(integral, sides.map(|side| (x, y, side)))
+        .unwrap_or_else(|| sides.map(|side| det_at(integral, x, y, side)));
     let best = (0..N).fold(0, |b, k| if dets[k] > dets[b] { k } else { b });
     if best < 2 || best + 2 >= N {
         return p.scale;
@@ -615,6 +639,14 @@ fn refine_position(integral: &IntegralImage, p: &mut Keypoint) {
     let side = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
     let d = REFINE_STEP * f64::from(p.scale);
     let (x, y) = (f64::from(p.x), f64::from(p.y));
+    let t = |k: i32| f64::from(k) * d;
+    // Grid samples in the order they are used below.
+    const GRID: [(i32, i32); 9] =
+        [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, 1), (1, -1), (-1, -1)];
+    if let Some(v) = dets_at_lanes(integral, GRID.map(|(i, j)| (x + t(i), y + t(j), side))) {
+        let [c0, fxp, fxm, fyp, fym, fpp, fmp, fpm, fmm] = v;
+        return move_to_peak(p, (x, y, d), c0, [fxp, fxm, fyp, fym], [fpp, fmp, fpm, fmm]);
+    }
     // The nine evaluations share three columns and three rows of axis lookups.
     let offsets = filter_offsets(side);
     let nodes: [_; 3] = std::array::from_fn(|k| {
@@ -625,11 +657,23 @@ fn refine_position(integral: &IntegralImage, p: &mut Keypoint) {
         det_from_nodes(integral, &nodes[(i + 1) as usize].0, &nodes[(j + 1) as usize].1, side)
     };
     let c0 = f(0, 0);
-    let (fxp, fxm, fyp, fym) = (f(1, 0), f(-1, 0), f(0, 1), f(0, -1));
+    let axes = [f(1, 0), f(-1, 0), f(0, 1), f(0, -1)];
+    move_to_peak(p, (x, y, d), c0, axes, [f(1, 1), f(-1, 1), f(1, -1), f(-1, -1)]);
+}
+
+/// The quadratic fit of [`refine_position`]: `c0` at the point, `axes` at `(+-d, 0)`,
+/// `(0, +-d)` and `diagonal` at `(d, d)`, `(-d, d)`, `(d, -d)`, `(-d, -d)`.
+fn move_to_peak(
+    p: &mut Keypoint,
+    (x, y, d): (f64, f64, f64),
+    c0: f64,
+    [fxp, fxm, fyp, fym]: [f64; 4],
+    [fpp, fmp, fpm, fmm]: [f64; 4],
+) {
     let (gx, gy) = ((fxp - fxm) / 2.0, (fyp - fym) / 2.0);
     let hxx = fxp + fxm - 2.0 * c0;
     let hyy = fyp + fym - 2.0 * c0;
-    let hxy = (f(1, 1) - f(-1, 1) - f(1, -1) + f(-1, -1)) / 4.0;
+    let hxy = (fpp - fmp - fpm + fmm) / 4.0;
     let det = hxx * hyy - hxy * hxy;
     // A maximum needs a negative-definite Hessian (this also rejects NaN).
     if !(hxx < 0.0 && det > 0.0) {
@@ -671,9 +715,68 @@ fn trace(integral: &IntegralImage, side: usize, x: usize, y: usize) -> i64 {
     dxx + dyy
 }
 
+/// The integral table split by column phase for a sampling step: row `r`, column `x` of the
+/// table is at `r * row + (x % step) * phase + x / step`, so the columns a layer of that step
+/// reads (`x0 + i step`, i = 0, 1, ...) are contiguous. For step 1 the table itself.
+#[derive(Debug, Clone, Default)]
+struct PhaseTable {
+    step: usize,
+    /// Entries per phase of a row (`ceil(stride / step)`).
+    phase: usize,
+    /// Entries per row (`step * phase`).
+    row: usize,
+    data: Vec<u32>,
+}
+
+impl PhaseTable {
+    /// Rebuilds the split of `integral` for `step > 1` (reusing the allocation).
+    fn build(&mut self, integral: &IntegralImage, step: usize) {
+        let stride = integral.stride();
+        let rows = integral.height() + 1;
+        self.step = step;
+        self.phase = stride.div_ceil(step);
+        self.row = step * self.phase;
+        self.data.clear();
+        self.data.resize(self.row * rows, 0);
+        let table = integral.data();
+        let phase = self.phase;
+        self.data.par_chunks_mut(self.row).zip(table.par_chunks(stride)).for_each(|(out, src)| {
+            // Constant steps (the default octaves) let the compiler unroll the split.
+            match step {
+                2 => split_row::<2>(out, src, phase),
+                4 => split_row::<4>(out, src, phase),
+                8 => split_row::<8>(out, src, phase),
+                _ => {
+                    for (p, dst) in out.chunks_mut(phase).enumerate() {
+                        for (d, &v) in dst.iter_mut().zip(src.iter().skip(p).step_by(step)) {
+                            *d = v;
+                        }
+                    }
+                }
+            }
+        });
+    }
+}
+
+/// One table row split into `S` phases of `phase` entries (`out.len() = S * phase`).
+#[inline]
+fn split_row<const S: usize>(out: &mut [u32], src: &[u32], phase: usize) {
+    let (whole, rest) = src.as_chunks::<S>();
+    for (q, chunk) in whole.iter().enumerate().take(phase) {
+        for (p, &v) in chunk.iter().enumerate() {
+            out[p * phase + q] = v;
+        }
+    }
+    let q = whole.len();
+    for (p, &v) in rest.iter().enumerate() {
+        out[p * phase + q] = v;
+    }
+}
+
 /// Computes the determinant layer over every grid point whose filter lies inside the image
-/// (the others stay 0).
-fn fill_layer(layer: &mut Layer, integral: &IntegralImage) {
+/// (the others stay 0). `phases` is the table split for the layer's step (unused for step 1);
+/// `avx2` (only when `simd::avx2()`) runs the AVX2 build of the rows.
+fn fill_layer(layer: &mut Layer, integral: &IntegralImage, phases: &PhaseTable, avx2: bool) {
     let (w, h) = (integral.width(), integral.height());
     let side = layer.side;
     let step = layer.step;
@@ -692,108 +795,123 @@ fn fill_layer(layer: &mut Layer, integral: &IntegralImage) {
     let l = side / 3;
     // Eq. (area normalisation): responses divided by L^2, intensities by 255.
     let inv_area = 1.0 / (255.0 * (side * side) as f32);
-    let wxy = HESSIAN_DXY_WEIGHT * HESSIAN_DXY_WEIGHT;
     let cols = layer.cols;
-    let data = integral.data();
-    let stride = integral.stride();
-    let row_of = |r: usize| &data[r * stride..(r + 1) * stride];
+    let (data, row_len, phase) = if step == 1 {
+        (integral.data(), integral.stride(), 0)
+    } else {
+        debug_assert_eq!(phases.step, step);
+        (&phases.data[..], phases.row, phases.phase)
+    };
     let x_start = k_lo * step;
-    layer.det.par_chunks_mut(cols).enumerate().skip(k_lo).take(ky_hi + 1 - k_lo).for_each_init(
-        RowScratch::default,
-        |scratch, (j, out)| {
-            let y = j * step;
-            for buf in [&mut scratch.dxx, &mut scratch.dyy, &mut scratch.dxy] {
-                buf.clear();
-                buf.resize(n, 0);
-            }
-            let half_mid = (l - 1) / 2;
-            // Box with rows [y + r0, y + r1) and columns [x + c0, x + c1), offsets relative
-            // to the centre pixel; `add_box` accumulates weight * sum for every x of the row.
-            let boxes =
-                |buf: &mut Vec<i32>, r0: isize, r1: isize, c0: isize, c1: isize, wgt: i32| {
-                    let top = row_of((y as isize + r0) as usize);
-                    let bot = row_of((y as isize + r1) as usize);
-                    let a = (x_start as isize + c0) as usize;
-                    let b = (x_start as isize + c1) as usize;
-                    add_box(buf, top, bot, a, b, step, wgt);
-                };
-            let (l, o, hm) = (l as isize, o as isize, half_mid as isize);
-            // Dxx: three lobes (+1, -2, +1) of l columns, 2l - 1 rows = whole - 3 * middle.
-            boxes(&mut scratch.dxx, -l + 1, l, -o, o + 1, 1);
-            boxes(&mut scratch.dxx, -l + 1, l, -hm, hm + 1, -3);
-            // Dyy: the transpose.
-            boxes(&mut scratch.dyy, -o, o + 1, -l + 1, l, 1);
-            boxes(&mut scratch.dyy, -hm, hm + 1, -l + 1, l, -3);
-            // Dxy: four l x l quadrants around the centre, one pixel apart.
-            boxes(&mut scratch.dxy, -l, 0, -l, 0, 1);
-            boxes(&mut scratch.dxy, -l, 0, 1, l + 1, -1);
-            boxes(&mut scratch.dxy, 1, l + 1, -l, 0, -1);
-            boxes(&mut scratch.dxy, 1, l + 1, 1, l + 1, 1);
+    let half_mid = (l - 1) / 2;
+    let (l, o, hm) = (l as isize, o as isize, half_mid as isize);
+    // Table columns relative to the centre pixel: the integral entry at column x + c is the
+    // sum of the columns left of pixel x + c. Dxx: -o, -hm, hm + 1, o + 1; Dyy: -l + 1, l;
+    // Dxy: -l, 0, 1, l + 1.
+    // Where the taps of column offset `c` start within a table row (the phase split).
+    let col = |c: isize| {
+        let x = (x_start as isize + c) as usize;
+        (x % step) * phase + x / step
+    };
+    let (cols_xx, cols_yy, cols_xy) =
+        ([-o, -hm, hm + 1, o + 1].map(col), [-l + 1, l].map(col), [-l, 0, 1, l + 1].map(col));
+    layer.det.par_chunks_mut(cols).enumerate().skip(k_lo).take(ky_hi + 1 - k_lo).for_each(
+        |(j, out)| {
+            let y = (j * step) as isize;
+            // The `n` entries of table row `y + r` at columns `x_start + c + i step`.
+            let at = |r: isize, c: usize| -> &[u32] {
+                let start = (y + r) as usize * row_len + c;
+                &data[start..start + n]
+            };
+            let dxx = [-l + 1, l].map(|r| cols_xx.map(|c| at(r, c)));
+            let dyy = [-o, -hm, hm + 1, o + 1].map(|r| cols_yy.map(|c| at(r, c)));
+            let dxy = [-l, 0, 1, l + 1].map(|r| cols_xy.map(|c| at(r, c)));
             let out = &mut out[k_lo..k_lo + n];
-            let (dxx, dyy, dxy) = (&scratch.dxx[..n], &scratch.dyy[..n], &scratch.dxy[..n]);
-            for i in 0..n {
-                let xx = dxx[i] as f32 * inv_area;
-                let yy = dyy[i] as f32 * inv_area;
-                let xy = dxy[i] as f32 * inv_area;
-                // Eq. (3) of Bay et al.: det(H_approx) = Dxx Dyy - (0.9 Dxy)^2.
-                out[i] = xx * yy - wxy * xy * xy;
-            }
+            fill_row(avx2, out, &dxx, &dyy, &dxy, inv_area);
         },
     );
 }
 
-/// `buf[i] += weight * (box sum with columns [a + i step, b + i step) between integral rows
-/// `top` and `bot`)`; wrapping `u32` arithmetic is exact for these box sizes (see
-/// [`IntegralImage`]) and the result fits `i32`.
-#[inline]
-fn add_box(
-    buf: &mut [i32],
-    top: &[u32],
-    bot: &[u32],
-    a: usize,
-    b: usize,
-    step: usize,
-    weight: i32,
+/// Row slices of one layer row (see [`fill_layer`]): `[row][column]` table taps, each the
+/// `n` entries of one table row at one column offset.
+type Taps<'a, const R: usize, const C: usize> = [[&'a [u32]; C]; R];
+
+/// One row of a layer from its table taps: the box sums of `Dxx` (rows `-l + 1`, `l`;
+/// columns `-o`, `-hm`, `hm + 1`, `o + 1`), `Dyy` (the transpose) and `Dxy` (rows and
+/// columns `-l`, `0`, `1`, `l + 1`), then the determinant. Runs the AVX2 build when `avx2`.
+fn fill_row(
+    avx2: bool,
+    out: &mut [f32],
+    dxx: &Taps<'_, 2, 4>,
+    dyy: &Taps<'_, 4, 2>,
+    dxy: &Taps<'_, 4, 4>,
+    inv_area: f32,
 ) {
-    // Dispatch on the weight so each loop has a constant multiplier: SSE2 has no 32-bit
-    // lane multiply, and a variable one costs more than the box sum itself.
-    match weight {
-        1 => add_box_weighted::<1>(buf, top, bot, a, b, step),
-        -1 => add_box_weighted::<-1>(buf, top, bot, a, b, step),
-        -3 => add_box_weighted::<-3>(buf, top, bot, a, b, step),
-        _ => {
-            for (i, v) in buf.iter_mut().enumerate() {
-                let (ia, ib) = (a + i * step, b + i * step);
-                let s = bot[ib].wrapping_sub(bot[ia]).wrapping_sub(top[ib]).wrapping_add(top[ia]);
-                *v = v.wrapping_add((s as i32).wrapping_mul(weight));
-            }
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        #[allow(unsafe_code)]
+        // SAFETY: `avx2` is `simd::avx2()`, true only when AVX2 was detected at run time.
+        unsafe {
+            fill_row_avx2(out, dxx, dyy, dxy, inv_area);
         }
+        return;
     }
+    let _ = avx2;
+    fill_row_body(out, dxx, dyy, dxy, inv_area);
 }
 
-#[inline]
-fn add_box_weighted<const W: i32>(
-    buf: &mut [i32],
-    top: &[u32],
-    bot: &[u32],
-    a: usize,
-    b: usize,
-    step: usize,
+/// [`fill_row_body`] compiled for AVX2 (eight lanes where SSE2 has four; same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn fill_row_avx2(
+    out: &mut [f32],
+    dxx: &Taps<'_, 2, 4>,
+    dyy: &Taps<'_, 4, 2>,
+    dxy: &Taps<'_, 4, 4>,
+    inv_area: f32,
 ) {
-    let n = buf.len();
-    if step == 1 {
-        // Unit stride: equal-length slices so the loop has no bounds checks and vectorises.
-        let (ta, tb, ba, bb) = (&top[a..a + n], &top[b..b + n], &bot[a..a + n], &bot[b..b + n]);
-        for i in 0..n {
-            let s = bb[i].wrapping_sub(ba[i]).wrapping_sub(tb[i]).wrapping_add(ta[i]);
-            buf[i] = buf[i].wrapping_add((s as i32).wrapping_mul(W));
-        }
-    } else {
-        for (i, v) in buf.iter_mut().enumerate() {
-            let (ia, ib) = (a + i * step, b + i * step);
-            let s = bot[ib].wrapping_sub(bot[ia]).wrapping_sub(top[ib]).wrapping_add(top[ia]);
-            *v = v.wrapping_add((s as i32).wrapping_mul(W));
-        }
+    fill_row_body(out, dxx, dyy, dxy, inv_area);
+}
+
+#[inline(always)]
+fn fill_row_body(
+    out: &mut [f32],
+    dxx: &Taps<'_, 2, 4>,
+    dyy: &Taps<'_, 4, 2>,
+    dxy: &Taps<'_, 4, 4>,
+    inv_area: f32,
+) {
+    let n = out.len();
+    // Equal lengths: no bounds checks in the loop, which vectorises.
+    let xx = dxx.map(|r| r.map(|t| &t[..n]));
+    let yy = dyy.map(|r| r.map(|t| &t[..n]));
+    let xy = dxy.map(|r| r.map(|t| &t[..n]));
+    let wxy = HESSIAN_DXY_WEIGHT * HESSIAN_DXY_WEIGHT;
+    for i in 0..n {
+        // Box sum between table rows `top`, `bot` and columns `c0`, `c1` (wrapping u32 is
+        // exact; see `IntegralImage`), as i32.
+        let b = |top: &[&[u32]], bot: &[&[u32]], c0: usize, c1: usize| -> i32 {
+            bot[c1][i].wrapping_sub(bot[c0][i]).wrapping_sub(top[c1][i]).wrapping_add(top[c0][i])
+                as i32
+        };
+        // Dxx: three lobes (+1, -2, +1) = whole - 3 * middle; Dyy: the transpose.
+        let sxx = b(&xx[0], &xx[1], 0, 3).wrapping_sub(b(&xx[0], &xx[1], 1, 2).wrapping_mul(3));
+        let col = |r: usize, c: usize| yy[r][c];
+        let ty = [col(0, 0), col(0, 1)];
+        let by = [col(3, 0), col(3, 1)];
+        let tm = [col(1, 0), col(1, 1)];
+        let bm = [col(2, 0), col(2, 1)];
+        let syy = b(&ty, &by, 0, 1).wrapping_sub(b(&tm, &bm, 0, 1).wrapping_mul(3));
+        // Dxy: four l x l quadrants around the centre, one pixel apart (+, -, -, +).
+        let sxy = b(&xy[0], &xy[1], 0, 1)
+            .wrapping_sub(b(&xy[0], &xy[1], 2, 3))
+            .wrapping_sub(b(&xy[2], &xy[3], 0, 1))
+            .wrapping_add(b(&xy[2], &xy[3], 2, 3));
+        let fxx = sxx as f32 * inv_area;
+        let fyy = syy as f32 * inv_area;
+        let fxy = sxy as f32 * inv_area;
+        // Eq. (3) of Bay et al.: det(H_approx) = Dxx Dyy - (0.9 Dxy)^2.
+        out[i] = fxx * fyy - wxy * fxy * fxy;
     }
 }
 
@@ -830,5 +948,59 @@ mod tests {
             }
         }
         assert!(checked > 200);
+    }
+
+    fn noise(w: u32, h: u32) -> IntegralImage {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        IntegralImage::from_gray(&GrayImage::from_fn(w, h, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            image::Luma([(state >> 56) as u8])
+        }))
+    }
+
+    #[test]
+    fn vector_layers_equal_the_portable_layers_bit_for_bit() {
+        // Every octave (steps 1, 2, 4, 8 and, from initial step 3, 3, 6, 12, 24); on a CPU
+        // without AVX2 both sides are portable.
+        let integral = noise(301, 245);
+        for initial_step in [1, 3] {
+            let params = HessianParams { octaves: 4, initial_step, ..Default::default() };
+            let mut hessian = FastHessian::new(params).expect("valid parameters");
+            hessian.compute_layers(&integral);
+            for fast in &hessian.layers {
+                let mut phases = PhaseTable::default();
+                if fast.step > 1 {
+                    phases.build(&integral, fast.step);
+                }
+                let mut layer = fast.clone();
+                layer.det.iter_mut().for_each(|v| *v = 0.0);
+                fill_layer(&mut layer, &integral, &phases, false);
+                assert!(fast.det.iter().zip(&layer.det).all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert!(layer.det.iter().any(|&v| v != 0.0));
+            }
+        }
+    }
+
+    #[test]
+    fn vector_determinants_equal_det_at_bit_for_bit() {
+        let integral = noise(97, 83);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..500 {
+            let points: [(f64, f64, f64); 9] = std::array::from_fn(|_| {
+                (next() * 130.0 - 15.0, next() * 110.0 - 15.0, 3.0 + next() * 60.0)
+            });
+            let want = points.map(|(x, y, side)| det_at(&integral, x, y, side));
+            if let Some(got) = dets_at_lanes(&integral, points) {
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{points:?}");
+            }
+        }
     }
 }

@@ -174,3 +174,193 @@ fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
         row.copy_from_slice(&out[..21]);
     }
 }
+
+/// `hessian::det_at` (the real-valued box-filter determinant) at four points with AVX2:
+/// lane `k` is `(x[k], y[k], side[k])`. `None` when AVX2 is unavailable or the table is too
+/// large for 32-bit gather indices (the portable code then runs).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn det_lanes(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    x: [f64; 4],
+    y: [f64; 4],
+    side: [f64; 4],
+) -> Option<[f64; 4]> {
+    let fits = data.len() < i32::MAX as usize
+        && width >= 1
+        && height >= 1
+        && data.len() == (width + 1) * (height + 1);
+    if !(fits && avx2()) {
+        return None;
+    }
+    // SAFETY: AVX2 was detected at run time (`avx2()`).
+    Some(unsafe { det_lanes_avx2(data, width, height, x, y, side) })
+}
+
+/// Off x86-64: never.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn det_lanes(
+    _: &[u32],
+    _: usize,
+    _: usize,
+    _: [f64; 4],
+    _: [f64; 4],
+    _: [f64; 4],
+) -> Option<[f64; 4]> {
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn det_lanes_avx2(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    x: [f64; 4],
+    y: [f64; 4],
+    side: [f64; 4],
+) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let stride = width + 1;
+    let p00 = data.as_ptr().cast::<i32>();
+    let p01 = data[1..].as_ptr().cast::<i32>();
+    let p10 = data[stride..].as_ptr().cast::<i32>();
+    let p11 = data[stride + 1..].as_ptr().cast::<i32>();
+    let set = _mm256_set1_pd;
+    let zero = _mm256_setzero_pd();
+    let one = set(1.0);
+    let loadu = |v: &[f64; 4]| {
+        // SAFETY: `v` holds four f64 (unaligned load).
+        unsafe { _mm256_loadu_pd(v.as_ptr()) }
+    };
+    let (x, y, side) = (loadu(&x), loadu(&y), loadu(&side));
+    // `hessian::filter_offsets`.
+    let l = _mm256_div_pd(side, set(3.0));
+    let (half, mid, long) =
+        (_mm256_div_pd(side, set(2.0)), _mm256_div_pd(l, set(2.0)), _mm256_sub_pd(l, set(0.5)));
+    let neg = |v: __m256d| _mm256_xor_pd(v, set(-0.0));
+    let offsets = [
+        neg(half),
+        neg(mid),
+        neg(long),
+        _mm256_sub_pd(set(-0.5), l),
+        set(-0.5),
+        set(0.5),
+        _mm256_add_pd(set(0.5), l),
+        long,
+        mid,
+        half,
+    ];
+    let stride_v = _mm256_set1_epi64x(stride as i64);
+    let mut xs = [(_mm256_setzero_si256(), zero); 10];
+    let mut ys = xs;
+    for ((xn, yn), &o) in xs.iter_mut().zip(ys.iter_mut()).zip(&offsets) {
+        *xn = axis_pd(_mm256_add_pd(x, o), width);
+        let (j, f) = axis_pd(_mm256_add_pd(y, o), height);
+        // Row nodes as table offsets (index * stride, exact in 64 bits).
+        *yn = (_mm256_mul_epu32(j, stride_v), f);
+    }
+    let ptrs = [p00, p01, p10, p11];
+    let at = |x: (__m256i, __m256d), y: (__m256i, __m256d)| at_node_pd(ptrs, x, y);
+    // `IntegralImage::box_at_nodes` between nodes (x0, y0) and (x1, y1).
+    let b = |x0: usize, y0: usize, x1: usize, y1: usize| -> __m256d {
+        let (a, bb, c, d) =
+            (at(xs[x1], ys[y1]), at(xs[x0], ys[y1]), at(xs[x1], ys[y0]), at(xs[x0], ys[y0]));
+        let base = _mm_add_epi32(_mm_sub_epi32(_mm_sub_epi32(a.0, bb.0), c.0), d.0);
+        _mm256_add_pd(
+            from_u32_pd(base),
+            _mm256_sub_pd(_mm256_sub_pd(a.1, bb.1), _mm256_sub_pd(c.1, d.1)),
+        )
+    };
+    // `hessian::det_from_nodes`.
+    let three = set(3.0);
+    let dxx = _mm256_sub_pd(b(0, 2, 9, 7), _mm256_mul_pd(three, b(1, 2, 8, 7)));
+    let dyy = _mm256_sub_pd(b(2, 0, 7, 9), _mm256_mul_pd(three, b(2, 1, 7, 8)));
+    let dxy = _mm256_add_pd(
+        _mm256_sub_pd(_mm256_sub_pd(b(3, 3, 4, 4), b(5, 3, 6, 4)), b(3, 5, 4, 6)),
+        b(5, 5, 6, 6),
+    );
+    let norm = _mm256_div_pd(one, _mm256_mul_pd(_mm256_mul_pd(set(255.0), side), side));
+    let w = set(f64::from(super::HESSIAN_DXY_WEIGHT));
+    let wxy = _mm256_mul_pd(_mm256_mul_pd(w, dxy), norm);
+    let det = _mm256_sub_pd(
+        _mm256_mul_pd(_mm256_mul_pd(dxx, norm), _mm256_mul_pd(dyy, norm)),
+        _mm256_mul_pd(wxy, wxy),
+    );
+    let mut out = [0.0f64; 4];
+    // SAFETY: `out` holds four f64 (unaligned store).
+    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), det) };
+    out
+}
+
+/// `IntegralImage::axis_batch` lane by lane: (node index as i64, fraction).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn axis_pd(
+    e: std::arch::x86_64::__m256d,
+    n: usize,
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m256d) {
+    use std::arch::x86_64::*;
+    const MAGIC: f64 = 4_503_599_627_370_496.0;
+    let set = _mm256_set1_pd;
+    let (zero, magic) = (_mm256_setzero_pd(), set(MAGIC));
+    let (nf, last) = (set(n as f64), set(n.saturating_sub(1) as f64));
+    let u = _mm256_add_pd(e, set(0.5));
+    let u = _mm256_blendv_pd(zero, u, _mm256_cmp_pd::<_CMP_GT_OQ>(u, zero));
+    let u = _mm256_blendv_pd(nf, u, _mm256_cmp_pd::<_CMP_LT_OQ>(u, nf));
+    let r = _mm256_sub_pd(_mm256_add_pd(u, magic), magic);
+    // One less where that rounded up.
+    let r = _mm256_sub_pd(r, _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(r, u), set(1.0)));
+    let fl = _mm256_blendv_pd(last, r, _mm256_cmp_pd::<_CMP_LT_OQ>(r, last));
+    let bits = _mm256_castpd_si256(_mm256_add_pd(fl, magic));
+    let i = _mm256_sub_epi64(bits, _mm256_set1_epi64x(0x4330_0000_0000_0000));
+    (i, _mm256_sub_pd(u, fl))
+}
+
+/// u32 -> f64 lane by lane, exactly (`f64::from(u32)`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn from_u32_pd(v: std::arch::x86_64::__m128i) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let biased = _mm256_cvtepi32_pd(_mm_xor_si128(v, _mm_set1_epi32(i32::MIN)));
+    _mm256_add_pd(biased, _mm256_set1_pd(2_147_483_648.0))
+}
+
+/// `IntegralImage::at_node` on four lanes: `ptrs` are the table from its entries 0, 1,
+/// stride and stride + 1; `x` = (column node, fraction), `y` = (row node * stride, fraction),
+/// both from [`axis_pd`] (clamped to the image).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn at_node_pd(
+    ptrs: [*const i32; 4],
+    (i, fu): (std::arch::x86_64::__m256i, std::arch::x86_64::__m256d),
+    (j, fv): (std::arch::x86_64::__m256i, std::arch::x86_64::__m256d),
+) -> (std::arch::x86_64::__m128i, std::arch::x86_64::__m256d) {
+    use std::arch::x86_64::*;
+    let k = _mm256_add_epi64(j, i);
+    // SAFETY: the only caller (`det_lanes_avx2`) passes `ptrs` = the table offset by 0, 1,
+    // stride and stride + 1, and node indices clamped to `0..=width - 1` and
+    // `0..=height - 1` (`axis_pd`), so `k + stride + 1 <= (height + 1) * stride - 1 <
+    // data.len()`: every gather reads inside the table.
+    let (a, b, c, e) = unsafe {
+        (
+            _mm256_i64gather_epi32::<4>(ptrs[0], k),
+            _mm256_i64gather_epi32::<4>(ptrs[1], k),
+            _mm256_i64gather_epi32::<4>(ptrs[2], k),
+            _mm256_i64gather_epi32::<4>(ptrs[3], k),
+        )
+    };
+    let ba = _mm_sub_epi32(b, a);
+    let db = from_u32_pd(ba);
+    let dc = from_u32_pd(_mm_sub_epi32(c, a));
+    let de = _mm256_cvtepi32_pd(_mm_sub_epi32(_mm_sub_epi32(e, c), ba));
+    let f = _mm256_add_pd(
+        _mm256_add_pd(_mm256_mul_pd(fu, db), _mm256_mul_pd(fv, dc)),
+        _mm256_mul_pd(_mm256_mul_pd(fu, fv), de),
+    );
+    (a, f)
+}
