@@ -86,11 +86,10 @@ fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
     use std::arch::x86_64::*;
     let stride = lat.width + 1;
     let d = lat.data;
-    // Base pointers of the four corners of a table cell (safe slicing: `stride + 1 < len`).
-    let p00 = d.as_ptr().cast::<i32>();
-    let p01 = d[1..].as_ptr().cast::<i32>();
-    let p10 = d[stride..].as_ptr().cast::<i32>();
-    let p11 = d[stride + 1..].as_ptr().cast::<i32>();
+    // Base pointers of the top and bottom pairs of a table cell (safe slicing:
+    // `stride + 1 < len`); each pair is read as one 64-bit gather element.
+    let top = d.as_ptr().cast::<i64>();
+    let bottom = d[stride..].as_ptr().cast::<i64>();
     let zero = _mm256_setzero_ps();
     let magic = _mm256_set1_ps(8_388_608.0);
     let magic_bits = _mm256_set1_epi32(0x4B00_0000);
@@ -115,18 +114,35 @@ fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
     };
     // `descriptor::corner_at` on eight table indices.
     let corner = |k: __m256i, fu: __m256, fv: __m256| -> (__m256i, __m256) {
+        // Lanes 0, 1, 4, 5 gather into `lo`, 2, 3, 6, 7 into `hi` (pairs [entry k, k + 1]),
+        // so the even and odd entries of (lo, hi) per 128-bit half are lanes 0..8 in order.
+        let k = _mm256_permute4x64_epi64::<0b11_01_10_00>(k);
+        let (lo, hi) = (_mm256_castsi256_si128(k), _mm256_extracti128_si256::<1>(k));
         // SAFETY: every index is `ky * stride + kx` with `0 <= kx <= width - 1` and
         // `0 <= ky <= height - 1` (clamped by `axis`), so `k + stride + 1 <= (height + 1) *
-        // stride - 1 < data.len()`: each gather (from `d`, `d + 1`, `d + stride`,
-        // `d + stride + 1`) reads inside `d`; AVX2 is enabled in this function.
-        let (a, b, c, e) = unsafe {
+        // stride - 1 < data.len()`: each 8-byte element (entries k, k + 1 from `d`, or
+        // k + stride, k + stride + 1) lies inside `d`; AVX2 is enabled in this function.
+        let (t0, t1, b0, b1) = unsafe {
             (
-                _mm256_i32gather_epi32::<4>(p00, k),
-                _mm256_i32gather_epi32::<4>(p01, k),
-                _mm256_i32gather_epi32::<4>(p10, k),
-                _mm256_i32gather_epi32::<4>(p11, k),
+                _mm256_i32gather_epi64::<4>(top, lo),
+                _mm256_i32gather_epi64::<4>(top, hi),
+                _mm256_i32gather_epi64::<4>(bottom, lo),
+                _mm256_i32gather_epi64::<4>(bottom, hi),
             )
         };
+        let even = |x: __m256i, y: __m256i| {
+            _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
+                _mm256_castsi256_ps(x),
+                _mm256_castsi256_ps(y),
+            ))
+        };
+        let odd = |x: __m256i, y: __m256i| {
+            _mm256_castps_si256(_mm256_shuffle_ps::<0b11_01_11_01>(
+                _mm256_castsi256_ps(x),
+                _mm256_castsi256_ps(y),
+            ))
+        };
+        let (a, b, c, e) = (even(t0, t1), odd(t0, t1), even(b0, b1), odd(b0, b1));
         let ba = _mm256_sub_epi32(b, a);
         let db = _mm256_cvtepi32_ps(ba);
         let dc = _mm256_cvtepi32_ps(_mm256_sub_epi32(c, a));
@@ -223,10 +239,8 @@ fn det_lanes_avx2(
 ) -> [f64; 4] {
     use std::arch::x86_64::*;
     let stride = width + 1;
-    let p00 = data.as_ptr().cast::<i32>();
-    let p01 = data[1..].as_ptr().cast::<i32>();
-    let p10 = data[stride..].as_ptr().cast::<i32>();
-    let p11 = data[stride + 1..].as_ptr().cast::<i32>();
+    let top = data.as_ptr().cast::<i64>();
+    let bottom = data[stride..].as_ptr().cast::<i64>();
     let set = _mm256_set1_pd;
     let zero = _mm256_setzero_pd();
     let one = set(1.0);
@@ -261,7 +275,7 @@ fn det_lanes_avx2(
         // Row nodes as table offsets (index * stride, exact in 64 bits).
         *yn = (_mm256_mul_epu32(j, stride_v), f);
     }
-    let ptrs = [p00, p01, p10, p11];
+    let ptrs = [top, bottom];
     let at = |x: (__m256i, __m256d), y: (__m256i, __m256d)| at_node_pd(ptrs, x, y);
     // `IntegralImage::box_at_nodes` between nodes (x0, y0) and (x1, y1).
     let b = |x0: usize, y0: usize, x1: usize, y1: usize| -> __m256d {
@@ -329,31 +343,32 @@ fn from_u32_pd(v: std::arch::x86_64::__m128i) -> std::arch::x86_64::__m256d {
     _mm256_add_pd(biased, _mm256_set1_pd(2_147_483_648.0))
 }
 
-/// `IntegralImage::at_node` on four lanes: `ptrs` are the table from its entries 0, 1,
-/// stride and stride + 1; `x` = (column node, fraction), `y` = (row node * stride, fraction),
+/// `IntegralImage::at_node` on four lanes: `ptrs` are the table from its entries 0 and
+/// stride (read in pairs of entries); `x` = (column node, fraction), `y` = (row node * stride, fraction),
 /// both from [`axis_pd`] (clamped to the image).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
 fn at_node_pd(
-    ptrs: [*const i32; 4],
+    ptrs: [*const i64; 2],
     (i, fu): (std::arch::x86_64::__m256i, std::arch::x86_64::__m256d),
     (j, fv): (std::arch::x86_64::__m256i, std::arch::x86_64::__m256d),
 ) -> (std::arch::x86_64::__m128i, std::arch::x86_64::__m256d) {
     use std::arch::x86_64::*;
     let k = _mm256_add_epi64(j, i);
-    // SAFETY: the only caller (`det_lanes_avx2`) passes `ptrs` = the table offset by 0, 1,
-    // stride and stride + 1, and node indices clamped to `0..=width - 1` and
+    // SAFETY: the only caller (`det_lanes_avx2`) passes `ptrs` = the table and the table
+    // from entry `stride` on, and node indices clamped to `0..=width - 1` and
     // `0..=height - 1` (`axis_pd`), so `k + stride + 1 <= (height + 1) * stride - 1 <
-    // data.len()`: every gather reads inside the table.
-    let (a, b, c, e) = unsafe {
-        (
-            _mm256_i64gather_epi32::<4>(ptrs[0], k),
-            _mm256_i64gather_epi32::<4>(ptrs[1], k),
-            _mm256_i64gather_epi32::<4>(ptrs[2], k),
-            _mm256_i64gather_epi32::<4>(ptrs[3], k),
-        )
+    // data.len()`: every 8-byte element (entries k, k + 1 of either) lies inside the table.
+    let (top, bottom) = unsafe {
+        (_mm256_i64gather_epi64::<4>(ptrs[0], k), _mm256_i64gather_epi64::<4>(ptrs[1], k))
     };
+    // [k, k + 1] pairs -> the four k entries, then the four k + 1 entries.
+    let split = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+    let (top, bottom) =
+        (_mm256_permutevar8x32_epi32(top, split), _mm256_permutevar8x32_epi32(bottom, split));
+    let (a, b) = (_mm256_castsi256_si128(top), _mm256_extracti128_si256::<1>(top));
+    let (c, e) = (_mm256_castsi256_si128(bottom), _mm256_extracti128_si256::<1>(bottom));
     let ba = _mm_sub_epi32(b, a);
     let db = from_u32_pd(ba);
     let dc = from_u32_pd(_mm_sub_epi32(c, a));
