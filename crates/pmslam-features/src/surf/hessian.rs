@@ -319,18 +319,27 @@ impl FastHessian {
             .into_par_iter()
             .flat_map_iter(|j| {
                 let mut row_points = Vec::new();
+                let mut maxima = Vec::new();
                 let ctx = Context { integral, step, side_step, octave, max_offset, rule };
                 for m in 1..=2 {
                     let rows = Neighbourhood::new(&views, m, j);
-                    for i in lo..=hi_x {
-                        let v = rows.centre(i);
-                        if v > threshold
-                            && rows.is_maximum(i, v)
-                            && let Some(p) = interpolate(&ctx, &views, m, i, j)
-                        {
-                            row_points.push(p);
-                        }
+                    maxima.clear();
+                    // Layers on the octave's own grid: the vector scan (same maxima).
+                    if !super::simd::row_maxima(
+                        &rows.rows,
+                        rows.ratio,
+                        lo,
+                        hi_x,
+                        threshold,
+                        &mut maxima,
+                    ) {
+                        maxima.extend((lo..=hi_x).filter(|&i| {
+                            let v = rows.centre(i);
+                            v > threshold && rows.is_maximum(i, v)
+                        }));
                     }
+                    row_points
+                        .extend(maxima.iter().filter_map(|&i| interpolate(&ctx, &views, m, i, j)));
                 }
                 row_points
             })

@@ -379,3 +379,156 @@ fn at_node_pd(
     );
     (a, f)
 }
+
+/// The scan of one row of the non-maximum suppression (`hessian::Neighbourhood`): appends
+/// to `out`, in increasing order, every `i` in `lo..=hi` whose centre
+/// `rows[1][1][i * ratio[1]]` exceeds `threshold` and each of its 26 neighbours
+/// (`rows[layer][row][(i + d) * ratio[layer]]`, d = -1, 0, 1; "exceeds" as `!(n >= v)`, so a
+/// NaN neighbour does not reject). `false` (and `out` untouched) without AVX2 or for a ratio
+/// other than 1 or 2.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn row_maxima(
+    rows: &[[&[f32]; 3]; 3],
+    ratio: [usize; 3],
+    lo: usize,
+    hi: usize,
+    threshold: f32,
+    out: &mut Vec<usize>,
+) -> bool {
+    if !avx2() || lo == 0 || !ratio.iter().all(|&q| q == 1 || q == 2) {
+        return false;
+    }
+    // SAFETY: AVX2 was detected at run time (`avx2()`).
+    unsafe { row_maxima_avx2(rows, ratio, lo, hi, threshold, out) };
+    true
+}
+
+/// Off x86-64: never.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn row_maxima(
+    _: &[[&[f32]; 3]; 3],
+    _: [usize; 3],
+    _: usize,
+    _: usize,
+    _: f32,
+    _: &mut Vec<usize>,
+) -> bool {
+    false
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn row_maxima_avx2(
+    rows: &[[&[f32]; 3]; 3],
+    ratio: [usize; 3],
+    lo: usize,
+    hi: usize,
+    threshold: f32,
+    out: &mut Vec<usize>,
+) {
+    use std::arch::x86_64::*;
+    // The 26 neighbours: offsets -1, 0, +1 in each of the nine rows, less the centre.
+    let is_neighbour = |l: usize, r: usize, d: usize| !(l == 1 && r == 1 && d == 1);
+    let scalar = |i: usize| {
+        let v = rows[1][1][i * ratio[1]];
+        v > threshold
+            && !(0..27).any(|k| {
+                let (l, r, d) = (k / 9, k / 3 % 3, k % 3);
+                is_neighbour(l, r, d) && rows[l][r][(i + d - 1) * ratio[l]] >= v
+            })
+    };
+    // Vectors of eight centres while every neighbour load stays inside its row slice.
+    let fits = |i: usize| (0..3).all(|l| rows[l].iter().all(|r| (i + 9) * ratio[l] <= r.len()));
+    // Eight entries `(at + k) * q`, k = 0..8, of `r` (q = 1 or 2).
+    let load = |r: &[f32], at: usize, q: usize| -> __m256 {
+        if q == 1 {
+            let s = &r[at..at + 8];
+            // SAFETY: `s` holds eight f32 (unaligned load).
+            unsafe { _mm256_loadu_ps(s.as_ptr()) }
+        } else {
+            let s = &r[2 * at..2 * at + 16];
+            // SAFETY: `s` holds sixteen f32 (two unaligned loads).
+            let (a, b) = unsafe { (_mm256_loadu_ps(s.as_ptr()), _mm256_loadu_ps(s[8..].as_ptr())) };
+            // Even entries per 128-bit half, then the halves in order.
+            let even = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
+            _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(even)))
+        }
+    };
+    let thr = _mm256_set1_ps(threshold);
+    let mut i = lo;
+    while i + 7 <= hi && fits(i) {
+        let v = load(rows[1][1], i, ratio[1]);
+        let mut keep = _mm256_cmp_ps::<_CMP_GT_OQ>(v, thr);
+        for (l, layer) in rows.iter().enumerate() {
+            for (r, row) in layer.iter().enumerate() {
+                for d in 0..3 {
+                    if is_neighbour(l, r, d) {
+                        // !(n >= v), true when unordered.
+                        let n = load(row, i + d - 1, ratio[l]);
+                        keep = _mm256_and_ps(keep, _mm256_cmp_ps::<_CMP_NGE_UQ>(n, v));
+                    }
+                }
+            }
+        }
+        let mut bits = _mm256_movemask_ps(keep) as u32;
+        while bits != 0 {
+            out.push(i + bits.trailing_zeros() as usize);
+            bits &= bits - 1;
+        }
+        i += 8;
+    }
+    for i in i..=hi {
+        if scalar(i) {
+            out.push(i);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vector_row_maxima_equal_the_scalar_scan() {
+        // Coarse values (many ties), some NaN, every supported ratio mix.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for ratio in [[1, 1, 1], [2, 2, 1], [2, 1, 1], [1, 2, 2], [2, 2, 2]] {
+            for _ in 0..50 {
+                let len = 200;
+                let data: Vec<Vec<f32>> = (0..9)
+                    .map(|_| {
+                        (0..len)
+                            .map(|_| match next() % 16 {
+                                0 => f32::NAN,
+                                k => (k % 6) as f32 * 0.1,
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let rows: [[&[f32]; 3]; 3] =
+                    std::array::from_fn(|l| std::array::from_fn(|r| &data[3 * l + r][..]));
+                let (lo, hi, thr) = (1, 60 + (next() % 30) as usize, 0.05);
+                let want: Vec<usize> = (lo..=hi)
+                    .filter(|&i| {
+                        let v = rows[1][1][i * ratio[1]];
+                        v > thr
+                            && !(0..27).any(|k| {
+                                let (l, r, d) = (k / 9, k / 3 % 3, k % 3);
+                                (l, r, d) != (1, 1, 1) && rows[l][r][(i + d - 1) * ratio[l]] >= v
+                            })
+                    })
+                    .collect();
+                let mut got = Vec::new();
+                if row_maxima(&rows, ratio, lo, hi, thr, &mut got) {
+                    assert_eq!(got, want, "{ratio:?}");
+                }
+            }
+        }
+    }
+}
