@@ -559,9 +559,15 @@ fn dets_at_lanes<const N: usize>(
     points: [(f64, f64, f64); N],
 ) -> Option<[f64; N]> {
     let mut out = [0.0f64; N];
-    for start in (0..N).step_by(4) {
+    // A last lone point costs less in the scalar code than a vector call.
+    let vector = if N % 4 == 1 { N - 1 } else { N };
+    for k in vector..N {
+        let (x, y, side) = points[k];
+        out[k] = det_at(integral, x, y, side);
+    }
+    for start in (0..vector).step_by(4) {
         // Lanes past the end repeat the last point.
-        let lane = |k: usize| points[(start + k).min(N - 1)];
+        let lane = |k: usize| points[(start + k).min(vector - 1)];
         let lanes: [(f64, f64, f64); 4] = std::array::from_fn(lane);
         let dets = super::simd::det_lanes(
             integral.data(),
@@ -571,7 +577,7 @@ fn dets_at_lanes<const N: usize>(
             lanes.map(|p| p.1),
             lanes.map(|p| p.2),
         )?;
-        for (o, d) in out[start..].iter_mut().zip(dets) {
+        for (o, d) in out[start..vector].iter_mut().zip(dets) {
             *o = d;
         }
     }
