@@ -127,6 +127,10 @@ pub struct SurfDescriptor {
     /// Per sample index (0..20): the one-axis Gaussian weight times the bilinear weights of
     /// the two nearest sub-regions (`soft_binning`), or of its own sub-region only.
     bins: [[(usize, f32); 2]; SAMPLES],
+    /// With `soft_binning` (two distinct bins per sample): the same weights dense, per sample
+    /// `u` the weight of bin `b` repeated for the four sums at `[4 b..4 b + 4]` (0 for the
+    /// other bins).
+    dense_bins: Option<Box<[[f32; 4 * SUBREGIONS]; SAMPLES]>>,
 }
 
 /// Half-side of a Haar wavelet of the orientation, in lattice steps.
@@ -208,7 +212,16 @@ impl SurfDescriptor {
                 [(u / SAMPLES_PER_SUBREGION, g), (u / SAMPLES_PER_SUBREGION, 0.0)]
             }
         });
-        Ok(Self { params, orientation_samples, gradient_mask, bins })
+        let dense_bins = params.soft_binning.then(|| {
+            let mut dense = Box::new([[0.0f32; 4 * SUBREGIONS]; SAMPLES]);
+            for (row, entries) in dense.iter_mut().zip(&bins) {
+                for &(b, w) in entries {
+                    row[4 * b..4 * b + 4].fill(w);
+                }
+            }
+            dense
+        });
+        Ok(Self { params, orientation_samples, gradient_mask, bins, dense_bins })
     }
 
     /// The parameters.
@@ -393,6 +406,29 @@ impl SurfDescriptor {
         // The Gaussian and the sub-region weights are products of one-axis factors: each row
         // of samples is summed into four column bins first, then the rows into row bins.
         let mut sums = [[0.0f32; 4]; SUBREGIONS * SUBREGIONS];
+        if let Some(dense) = &self.dense_bins {
+            descriptor_sums(&cell, dense, &self.bins, &mut sums);
+        } else {
+            self.hard_sums(&cell, &mut sums);
+        }
+        let mut values = [0.0f32; DESCRIPTOR_LEN];
+        for (chunk, sub) in values.chunks_exact_mut(4).zip(&sums) {
+            chunk.copy_from_slice(sub);
+        }
+        let norm = values.iter().map(|v| v * v).sum::<f32>().sqrt();
+        if norm > 0.0 {
+            values.iter_mut().for_each(|v| *v /= norm);
+        }
+        Descriptor { values, laplacian_positive: kp.laplacian_positive }
+    }
+
+    /// The 4x4x4 sums of the 20x20 samples with hard or shared bins, entry by entry (the
+    /// reference order of [`descriptor_sums`]).
+    fn hard_sums(
+        &self,
+        cell: &[[f32; CELLS]; CELLS],
+        sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
+    ) {
         for v in 0..SAMPLES {
             let mut row_bins = [[0.0f32; 4]; SUBREGIONS];
             for u in 0..SAMPLES {
@@ -418,15 +454,72 @@ impl SurfDescriptor {
                 }
             }
         }
-        let mut values = [0.0f32; DESCRIPTOR_LEN];
-        for (chunk, sub) in values.chunks_exact_mut(4).zip(&sums) {
-            chunk.copy_from_slice(sub);
+    }
+}
+
+/// The descriptor sums with soft bins ([`SurfDescriptor::hard_sums`] with the same bits):
+/// per row of samples the four column bins accumulate every sample with the dense weights
+/// (the zero weights add ±0 to sums that are never -0, which leaves them unchanged), then
+/// the row goes to its two row bins. Runs the AVX2 build when available.
+fn descriptor_sums(
+    cell: &[[f32; CELLS]; CELLS],
+    dense: &[[f32; 4 * SUBREGIONS]; SAMPLES],
+    bins: &[[(usize, f32); 2]; SAMPLES],
+    sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if simd::avx2() {
+        #[allow(unsafe_code)]
+        // SAFETY: `simd::avx2()` is true only when AVX2 was detected at run time.
+        unsafe {
+            descriptor_sums_avx2(cell, dense, bins, sums);
         }
-        let norm = values.iter().map(|v| v * v).sum::<f32>().sqrt();
-        if norm > 0.0 {
-            values.iter_mut().for_each(|v| *v /= norm);
+        return;
+    }
+    descriptor_sums_body(cell, dense, bins, sums);
+}
+
+/// [`descriptor_sums_body`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn descriptor_sums_avx2(
+    cell: &[[f32; CELLS]; CELLS],
+    dense: &[[f32; 4 * SUBREGIONS]; SAMPLES],
+    bins: &[[(usize, f32); 2]; SAMPLES],
+    sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
+) {
+    descriptor_sums_body(cell, dense, bins, sums);
+}
+
+#[inline(always)]
+fn descriptor_sums_body(
+    cell: &[[f32; CELLS]; CELLS],
+    dense: &[[f32; 4 * SUBREGIONS]; SAMPLES],
+    bins: &[[(usize, f32); 2]; SAMPLES],
+    sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
+) {
+    for v in 0..SAMPLES {
+        let (top, bottom) = (&cell[v], &cell[v + 1]);
+        // Wavelets in the keypoint's frame, as in `hard_sums`: (Σdx, Σ|dx|, Σdy, Σ|dy|).
+        let mut r = [[0.0f32; 4]; SAMPLES];
+        for (u, ru) in r.iter_mut().enumerate() {
+            let (c00, c01, c10, c11) = (top[u], top[u + 1], bottom[u], bottom[u + 1]);
+            let rx = c01 + c11 - c00 - c10;
+            let ry = c10 + c11 - c00 - c01;
+            *ru = [rx, rx.abs(), ry, ry.abs()];
         }
-        Descriptor { values, laplacian_positive: kp.laplacian_positive }
+        let mut row_bins = [0.0f32; 4 * SUBREGIONS];
+        for (w, ru) in dense.iter().zip(&r) {
+            for (j, acc) in row_bins.iter_mut().enumerate() {
+                *acc += w[j] * ru[j % 4];
+            }
+        }
+        for &(bv, wv) in &bins[v] {
+            let k = (bv & (SUBREGIONS - 1)) * SUBREGIONS;
+            for (acc, x) in sums[k..k + SUBREGIONS].as_flattened_mut().iter_mut().zip(&row_bins) {
+                *acc += wv * x;
+            }
+        }
     }
 }
 

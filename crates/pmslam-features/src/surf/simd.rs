@@ -459,13 +459,19 @@ fn row_maxima_avx2(
     while i + 7 <= hi && fits(i) {
         let v = load(rows[1][1], i, ratio[1]);
         let mut keep = _mm256_cmp_ps::<_CMP_GT_OQ>(v, thr);
-        for (l, layer) in rows.iter().enumerate() {
-            for (r, row) in layer.iter().enumerate() {
-                for d in 0..3 {
-                    if is_neighbour(l, r, d) {
-                        // !(n >= v), true when unordered.
-                        let n = load(row, i + d - 1, ratio[l]);
-                        keep = _mm256_and_ps(keep, _mm256_cmp_ps::<_CMP_NGE_UQ>(n, v));
+        // !(n >= v), true when unordered: the neighbour `d - 1` along row `r` of layer `l`.
+        let below = |l: usize, r: usize, d: usize| {
+            _mm256_cmp_ps::<_CMP_NGE_UQ>(load(rows[l][r], i + d - 1, ratio[l]), v)
+        };
+        // The own layer first (where most centres fail): the rest only when one survives.
+        for (r, d) in [(1, 0), (1, 2), (0, 0), (0, 1), (0, 2), (2, 0), (2, 1), (2, 2)] {
+            keep = _mm256_and_ps(keep, below(1, r, d));
+        }
+        if _mm256_movemask_ps(keep) != 0 {
+            for l in [0, 2] {
+                for r in 0..3 {
+                    for d in 0..3 {
+                        keep = _mm256_and_ps(keep, below(l, r, d));
                     }
                 }
             }
