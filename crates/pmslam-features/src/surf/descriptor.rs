@@ -606,31 +606,17 @@ fn exact_cells(
     let (w, h) = (integral.width(), integral.height());
     let stride = integral.stride();
     let d = integral.data();
-    let off: [f32; CELLS] = std::array::from_fn(|a| (a as f32 - SAMPLES as f32 / 2.0) * s);
-    // cx = kp.x + cos ou - sin ov, cy = kp.y + sin ou + cos ov, evaluated left to right.
-    let px: [f32; CELLS] = std::array::from_fn(|a| kp.x + cos * off[a]);
-    let py: [f32; CELLS] = std::array::from_fn(|a| kp.y + sin * off[a]);
     if !force_portable {
-        // The same values in lanes of eight (padding lanes repeat the last column).
-        let pad = |p: &[f32; CELLS]| -> [f32; simd::ROW_LANES] {
-            std::array::from_fn(|a| p[a.min(CELLS - 1)])
-        };
-        let (px, py) = (pad(&px), pad(&py));
-        let lattice = simd::CellLattice {
-            data: d,
-            width: w,
-            height: h,
-            px: &px,
-            py: &py,
-            off: &off,
-            sin,
-            cos,
-            half,
-        };
+        let lattice =
+            simd::CellLattice { data: d, width: w, height: h, x: kp.x, y: kp.y, s, sin, cos, half };
         if simd::exact_cells(&lattice, cell) {
             return;
         }
     }
+    let off: [f32; CELLS] = std::array::from_fn(|a| (a as f32 - SAMPLES as f32 / 2.0) * s);
+    // cx = kp.x + cos ou - sin ov, cy = kp.y + sin ou + cos ov, evaluated left to right.
+    let px: [f32; CELLS] = std::array::from_fn(|a| kp.x + cos * off[a]);
+    let py: [f32; CELLS] = std::array::from_fn(|a| kp.y + sin * off[a]);
     // Every row overwrites all of these: initialised once per point.
     let mut ex = [0.0f32; EDGES];
     let mut ey = [0.0f32; EDGES];

@@ -28,25 +28,37 @@ pub(crate) fn avx2() -> bool {
     false
 }
 
-/// Lanes of the descriptor's rows of cells: 21 cells padded to three vectors of 8.
-pub(crate) const ROW_LANES: usize = 24;
+/// The descriptor's 21x21 cells padded to whole vectors of eight.
+const FLAT_CELLS: usize = 448;
+
+/// Per flat cell `n` (see `exact_cells_avx2`): `a - 10` and `b - 10` for its column
+/// `a = n % 21` and row `b = n / 21`, as `f32` (exact), the padding repeating the last cell.
+#[allow(clippy::type_complexity)]
+static CELL_OFFSETS: std::sync::LazyLock<([f32; FLAT_CELLS], [f32; FLAT_CELLS])> =
+    std::sync::LazyLock::new(|| {
+        let n = |k: usize| k.min(21 * 21 - 1);
+        (
+            std::array::from_fn(|k| (n(k) % 21) as f32 - 10.0),
+            std::array::from_fn(|k| (n(k) / 21) as f32 - 10.0),
+        )
+    });
 
 /// Inputs of [`exact_cells`]: the integral table and the point's lattice.
 #[derive(Debug)]
 pub(crate) struct CellLattice<'a> {
     /// The table, row-major.
     pub data: &'a [u32],
-    /// Image width and height (the table is one larger each way).
+    /// Image width (the table is one larger each way).
     pub width: usize,
     /// Image height.
     pub height: usize,
-    /// `kp.x + cos * off[a]` per column of cells (padded with copies of the last).
-    pub px: &'a [f32; ROW_LANES],
-    /// `kp.y + sin * off[a]` per column of cells (padded likewise).
-    pub py: &'a [f32; ROW_LANES],
-    /// Offsets of the rows of cells from the point.
-    pub off: &'a [f32; 21],
-    /// Sine and cosine of the orientation, half the cell side.
+    /// The keypoint's column.
+    pub x: f32,
+    /// The keypoint's row.
+    pub y: f32,
+    /// Its scale (the cell spacing and side).
+    pub s: f32,
+    /// Sine of the orientation.
     pub sin: f32,
     /// Cosine of the orientation.
     pub cos: f32,
@@ -153,42 +165,42 @@ fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
         );
         (a, f)
     };
-    let load = |s: &[f32; ROW_LANES], v: usize| -> __m256 {
-        let s = &s[8 * v..8 * v + 8];
-        // SAFETY: `s` holds eight f32 (unaligned load).
-        unsafe { _mm256_loadu_ps(s.as_ptr()) }
-    };
-    let px = [load(lat.px, 0), load(lat.px, 1), load(lat.px, 2)];
-    let py = [load(lat.py, 0), load(lat.py, 1), load(lat.py, 2)];
     let (sin, cos) = (_mm256_set1_ps(lat.sin), _mm256_set1_ps(lat.cos));
-    for (row, &ov) in cell.iter_mut().zip(lat.off) {
-        let ov = _mm256_set1_ps(ov);
-        let (sv, cv) = (_mm256_mul_ps(sin, ov), _mm256_mul_ps(cos, ov));
-        let mut out = [0.0f32; ROW_LANES];
-        for v in 0..3 {
-            let cx = _mm256_sub_ps(px[v], sv);
-            let cy = _mm256_add_ps(py[v], cv);
-            let (x0, u0) = axis(_mm256_sub_ps(cx, half), nfx, lastx);
-            let (x1, u1) = axis(_mm256_add_ps(cx, half), nfx, lastx);
-            let (y0, v0) = axis(_mm256_sub_ps(cy, half), nfy, lasty);
-            let (y1, v1) = axis(_mm256_add_ps(cy, half), nfy, lasty);
-            let (y0, y1) = (_mm256_mullo_epi32(y0, stride_v), _mm256_mullo_epi32(y1, stride_v));
-            let (b11, f11) = corner(_mm256_add_epi32(y1, x1), u1, v1);
-            let (b01, f01) = corner(_mm256_add_epi32(y1, x0), u0, v1);
-            let (b10, f10) = corner(_mm256_add_epi32(y0, x1), u1, v0);
-            let (b00, f00) = corner(_mm256_add_epi32(y0, x0), u0, v0);
-            let base = _mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(b11, b01), b10), b00);
-            let frac = _mm256_add_ps(
-                _mm256_sub_ps(_mm256_sub_ps(_mm256_add_ps(zero, f11), f01), f10),
-                f00,
-            );
-            let value = _mm256_add_ps(_mm256_cvtepi32_ps(base), frac);
-            let dst = &mut out[8 * v..8 * v + 8];
-            // SAFETY: `dst` holds eight f32 (unaligned store).
-            unsafe { _mm256_storeu_ps(dst.as_mut_ptr(), value) };
-        }
-        row.copy_from_slice(&out[..21]);
+    let (kx, ky, side) = (_mm256_set1_ps(lat.x), _mm256_set1_ps(lat.y), _mm256_set1_ps(lat.s));
+    // The 441 cells as one run of 56 vectors of eight (cell n = row n / 21, column n % 21; the
+    // last seven lanes repeat cell 440): every lane computes `descriptor::exact_cells`'s
+    // expressions for its cell.
+    let mut out = [0.0f32; FLAT_CELLS];
+    let (cols, rows) = &*CELL_OFFSETS;
+    for ((dst, ca), cb) in
+        out.chunks_exact_mut(8).zip(cols.chunks_exact(8)).zip(rows.chunks_exact(8))
+    {
+        // SAFETY: each chunk holds eight f32 (unaligned loads).
+        let (ca, cb) = unsafe { (_mm256_loadu_ps(ca.as_ptr()), _mm256_loadu_ps(cb.as_ptr())) };
+        // off[a], off[b] = (index - 10) s; px = x + cos off[a], py = y + sin off[a].
+        let (oa, ob) = (_mm256_mul_ps(ca, side), _mm256_mul_ps(cb, side));
+        let px = _mm256_add_ps(kx, _mm256_mul_ps(cos, oa));
+        let py = _mm256_add_ps(ky, _mm256_mul_ps(sin, oa));
+        let (sv, cv) = (_mm256_mul_ps(sin, ob), _mm256_mul_ps(cos, ob));
+        let cx = _mm256_sub_ps(px, sv);
+        let cy = _mm256_add_ps(py, cv);
+        let (x0, u0) = axis(_mm256_sub_ps(cx, half), nfx, lastx);
+        let (x1, u1) = axis(_mm256_add_ps(cx, half), nfx, lastx);
+        let (y0, v0) = axis(_mm256_sub_ps(cy, half), nfy, lasty);
+        let (y1, v1) = axis(_mm256_add_ps(cy, half), nfy, lasty);
+        let (y0, y1) = (_mm256_mullo_epi32(y0, stride_v), _mm256_mullo_epi32(y1, stride_v));
+        let (b11, f11) = corner(_mm256_add_epi32(y1, x1), u1, v1);
+        let (b01, f01) = corner(_mm256_add_epi32(y1, x0), u0, v1);
+        let (b10, f10) = corner(_mm256_add_epi32(y0, x1), u1, v0);
+        let (b00, f00) = corner(_mm256_add_epi32(y0, x0), u0, v0);
+        let base = _mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(b11, b01), b10), b00);
+        let frac =
+            _mm256_add_ps(_mm256_sub_ps(_mm256_sub_ps(_mm256_add_ps(zero, f11), f01), f10), f00);
+        let value = _mm256_add_ps(_mm256_cvtepi32_ps(base), frac);
+        // SAFETY: `dst` holds eight f32 (unaligned store).
+        unsafe { _mm256_storeu_ps(dst.as_mut_ptr(), value) };
     }
+    cell.as_flattened_mut().copy_from_slice(&out[..21 * 21]);
 }
 
 /// `hessian::det_at` (the real-valued box-filter determinant) at four points with AVX2:
