@@ -303,21 +303,16 @@ impl SurfDescriptor {
             // Every row of the mask sums to zero (each wavelet's rows do), so subtracting the
             // row's first node is exact and leaves box sums, small non-negative integers.
             // Nodes are read and summed in one pass, row by row, in lattice order.
-            let (mut sx, mut sy) = (0.0f64, 0.0f64);
-            let term = |c: Corner, base: u32, m: &[f64; 2], sx: &mut f64, sy: &mut f64| {
-                let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
-                *sx += m[0] * v;
-                *sy += m[1] * v;
-            };
-            for (&(iv, fv), mask) in rows.iter().zip(self.gradient_mask.iter()) {
-                let first = Corner::from_cell(integral, cols[0].0, cols[0].1, iv, fv);
-                let base = first.base;
-                term(first, base, &mask[0], &mut sx, &mut sy);
-                for (&(iu, fu), m) in cols[1..].iter().zip(&mask[1..]) {
-                    let c = Corner::from_cell(integral, iu, fu, iv, fv);
-                    term(c, base, m, &mut sx, &mut sy);
-                }
-            }
+            let simd = simd::gradient_sum(
+                integral.data(),
+                integral.width(),
+                integral.height(),
+                &cols,
+                &rows,
+                &self.gradient_mask,
+            );
+            let (sx, sy) =
+                simd.unwrap_or_else(|| gradient_sum(integral, &cols, &rows, &self.gradient_mask));
             if sx == 0.0 && sy == 0.0 {
                 return 0.0;
             }
@@ -521,6 +516,33 @@ fn descriptor_sums_body(
             }
         }
     }
+}
+
+/// The orientation's gradient sum on the 17x17 lattice at `cols` x `rows` (each row's nodes
+/// less its first, weighted by `mask`, summed in lattice order); the portable reference of
+/// `simd::gradient_sum`.
+fn gradient_sum(
+    integral: &IntegralImage,
+    cols: &[(usize, f32); LATTICE],
+    rows: &[(usize, f32); LATTICE],
+    mask: &[[[f64; 2]; LATTICE]; LATTICE],
+) -> (f64, f64) {
+    let (mut sx, mut sy) = (0.0f64, 0.0f64);
+    let term = |c: Corner, base: u32, m: &[f64; 2], sx: &mut f64, sy: &mut f64| {
+        let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
+        *sx += m[0] * v;
+        *sy += m[1] * v;
+    };
+    for (&(iv, fv), mask) in rows.iter().zip(mask.iter()) {
+        let first = Corner::from_cell(integral, cols[0].0, cols[0].1, iv, fv);
+        let base = first.base;
+        term(first, base, &mask[0], &mut sx, &mut sy);
+        for (&(iu, fu), m) in cols[1..].iter().zip(&mask[1..]) {
+            let c = Corner::from_cell(integral, iu, fu, iv, fv);
+            term(c, base, m, &mut sx, &mut sy);
+        }
+    }
+    (sx, sy)
 }
 
 /// Cells of the descriptor lattice (per side).
@@ -843,6 +865,43 @@ mod tests {
             exact_cells(&table, &kp, s, sin, cos, s / 2.0, &mut portable, true);
             for (a, b) in fast.iter().flatten().zip(portable.iter().flatten()) {
                 assert_eq!(a.to_bits(), b.to_bits(), "{kp:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn vector_gradient_sums_equal_the_portable_sums_bit_for_bit() {
+        let table = noise_table(61, 53, 0x2545_f491_4f6c_dd1d);
+        let surf = SurfDescriptor::new(DescriptorParams::default()).expect("valid parameters");
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for _ in 0..300 {
+            let (x, y, step) = (next() * 90.0 - 15.0, next() * 80.0 - 15.0, 0.3 + next() * 4.0);
+            let axis = |centre: f32, n: usize| -> [(usize, f32); LATTICE] {
+                std::array::from_fn(|k| {
+                    Corner::axis(centre + (k as f32 - LATTICE_R as f32) * step, n)
+                })
+            };
+            let (cols, rows) = (axis(x, table.width()), axis(y, table.height()));
+            let want = gradient_sum(&table, &cols, &rows, &surf.gradient_mask);
+            let got = simd::gradient_sum(
+                table.data(),
+                table.width(),
+                table.height(),
+                &cols,
+                &rows,
+                &surf.gradient_mask,
+            );
+            if let Some(got) = got {
+                assert_eq!(
+                    (got.0.to_bits(), got.1.to_bits()),
+                    (want.0.to_bits(), want.1.to_bits())
+                );
             }
         }
     }

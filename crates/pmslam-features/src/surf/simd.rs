@@ -550,3 +550,153 @@ mod tests {
         }
     }
 }
+
+/// The orientation's gradient sum (`descriptor::SurfDescriptor::orientation_with`,
+/// `GradientSum`) with the lattice nodes read by AVX2 gathers: 17 x 17 nodes at columns
+/// `cols` and rows `rows` (`(index, fraction)`, clamped to the image), each row's nodes less
+/// its first one, weighted by `mask[row][col]` and summed in lattice order into `(sx, sy)`.
+/// `None` without AVX2 or for a table too large for 32-bit indices.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn gradient_sum(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    cols: &[(usize, f32); 17],
+    rows: &[(usize, f32); 17],
+    mask: &[[[f64; 2]; 17]; 17],
+) -> Option<(f64, f64)> {
+    let fits = data.len() < i32::MAX as usize
+        && width >= 1
+        && height >= 1
+        && data.len() == (width + 1) * (height + 1)
+        && cols.iter().all(|&(i, _)| i < width)
+        && rows.iter().all(|&(j, _)| j < height);
+    if !(fits && avx2()) {
+        return None;
+    }
+    // SAFETY: AVX2 was detected at run time (`avx2()`).
+    Some(unsafe { gradient_sum_avx2(data, width, cols, rows, mask) })
+}
+
+/// Off x86-64: never.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn gradient_sum(
+    _: &[u32],
+    _: usize,
+    _: usize,
+    _: &[(usize, f32); 17],
+    _: &[(usize, f32); 17],
+    _: &[[[f64; 2]; 17]; 17],
+) -> Option<(f64, f64)> {
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gradient_sum_avx2(
+    data: &[u32],
+    width: usize,
+    cols: &[(usize, f32); 17],
+    rows: &[(usize, f32); 17],
+    mask: &[[[f64; 2]; 17]; 17],
+) -> (f64, f64) {
+    use std::arch::x86_64::*;
+    let stride = width + 1;
+    let top = data.as_ptr().cast::<i64>();
+    let bottom = data[stride..].as_ptr().cast::<i64>();
+    // Nodes 0..16 in two vectors of eight; node 16 in scalar code (same expressions).
+    let ci: [i32; 16] = std::array::from_fn(|k| cols[k].0 as i32);
+    let cf: [f32; 16] = std::array::from_fn(|k| cols[k].1);
+    let load_i = |k: usize| {
+        // SAFETY: eight i32 (unaligned load).
+        unsafe { _mm256_loadu_si256(ci[8 * k..8 * k + 8].as_ptr().cast()) }
+    };
+    let load_f = |k: usize| {
+        // SAFETY: eight f32 (unaligned load).
+        unsafe { _mm256_loadu_ps(cf[8 * k..8 * k + 8].as_ptr()) }
+    };
+    let (ci, cf) = ([load_i(0), load_i(1)], [load_f(0), load_f(1)]);
+    let two31 = _mm256_set1_pd(2_147_483_648.0);
+    let sign = _mm_set1_epi32(i32::MIN);
+    let (mut sx, mut sy) = (0.0f64, 0.0f64);
+    for (&(iv, fv), mask) in rows.iter().zip(mask) {
+        let row = (iv * stride) as i32;
+        let fv_v = _mm256_set1_ps(fv);
+        let mut v = [0.0f64; 17];
+        // The last node, as `Corner::from_cell`.
+        let (iu, fu) = cols[16];
+        let k = iv * stride + iu;
+        let cell = &data[k..k + stride + 2];
+        let (a, b, c, e) = (cell[0], cell[1], cell[stride], cell[stride + 1]);
+        let db = b.wrapping_sub(a) as i32 as f32;
+        let dc = c.wrapping_sub(a) as i32 as f32;
+        let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;
+        let last = (a, fu * db + fv * dc + fu * fv * de);
+        let mut base0 = 0u32;
+        for h in 0..2 {
+            let k = _mm256_add_epi32(ci[h], _mm256_set1_epi32(row));
+            let k = _mm256_permute4x64_epi64::<0b11_01_10_00>(k);
+            let (lo, hi) = (_mm256_castsi256_si128(k), _mm256_extracti128_si256::<1>(k));
+            // SAFETY: `k = iv * stride + iu` with `iu < width`, `iv < height` (checked by
+            // `gradient_sum`), so `k + stride + 1 < (height + 1) * stride = data.len()`: each
+            // 8-byte element (entries k, k + 1 of `data` or of `data[stride..]`) is inside.
+            let (t0, t1, b0, b1) = unsafe {
+                (
+                    _mm256_i32gather_epi64::<4>(top, lo),
+                    _mm256_i32gather_epi64::<4>(top, hi),
+                    _mm256_i32gather_epi64::<4>(bottom, lo),
+                    _mm256_i32gather_epi64::<4>(bottom, hi),
+                )
+            };
+            let even = |x: __m256i, y: __m256i| {
+                _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
+                    _mm256_castsi256_ps(x),
+                    _mm256_castsi256_ps(y),
+                ))
+            };
+            let odd = |x: __m256i, y: __m256i| {
+                _mm256_castps_si256(_mm256_shuffle_ps::<0b11_01_11_01>(
+                    _mm256_castsi256_ps(x),
+                    _mm256_castsi256_ps(y),
+                ))
+            };
+            let (a, b, c, e) = (even(t0, t1), odd(t0, t1), even(b0, b1), odd(b0, b1));
+            let ba = _mm256_sub_epi32(b, a);
+            let db = _mm256_cvtepi32_ps(ba);
+            let dc = _mm256_cvtepi32_ps(_mm256_sub_epi32(c, a));
+            let de = _mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_sub_epi32(e, c), ba));
+            let fu = cf[h];
+            let frac = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(fu, db), _mm256_mul_ps(fv_v, dc)),
+                _mm256_mul_ps(_mm256_mul_ps(fu, fv_v), de),
+            );
+            if h == 0 {
+                base0 = _mm256_extract_epi32::<0>(a) as u32;
+            }
+            // f64::from(base - base0) + f64::from(frac), four lanes at a time.
+            let d = _mm256_sub_epi32(a, _mm256_set1_epi32(base0 as i32));
+            let from_u32 =
+                |x: __m128i| _mm256_add_pd(_mm256_cvtepi32_pd(_mm_xor_si128(x, sign)), two31);
+            let lo_v = _mm256_add_pd(
+                from_u32(_mm256_castsi256_si128(d)),
+                _mm256_cvtps_pd(_mm256_castps256_ps128(frac)),
+            );
+            let hi_v = _mm256_add_pd(
+                from_u32(_mm256_extracti128_si256::<1>(d)),
+                _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(frac)),
+            );
+            let dst = &mut v[8 * h..8 * h + 8];
+            // SAFETY: `dst` holds eight f64 (two unaligned stores of four).
+            unsafe {
+                _mm256_storeu_pd(dst.as_mut_ptr(), lo_v);
+                _mm256_storeu_pd(dst[4..].as_mut_ptr(), hi_v);
+            }
+        }
+        v[16] = f64::from(last.0.wrapping_sub(base0)) + f64::from(last.1);
+        for (m, &x) in mask.iter().zip(&v) {
+            sx += m[0] * x;
+            sy += m[1] * x;
+        }
+    }
+    (sx, sy)
+}
