@@ -559,6 +559,23 @@ fn dets_at_lanes<const N: usize>(
     points: [(f64, f64, f64); N],
 ) -> Option<[f64; N]> {
     let mut out = [0.0f64; N];
+    if N == 9 {
+        // Eight lanes and the ninth in the scalar code, with AVX-512.
+        let lanes: [(f64, f64, f64); 8] = std::array::from_fn(|k| points[k]);
+        if let Some(dets) = super::simd::det_lanes8(
+            integral.data(),
+            integral.width(),
+            integral.height(),
+            lanes.map(|p| p.0),
+            lanes.map(|p| p.1),
+            lanes.map(|p| p.2),
+        ) {
+            out[..8].copy_from_slice(&dets);
+            let (x, y, side) = points[8];
+            out[8] = det_at(integral, x, y, side);
+            return Some(out);
+        }
+    }
     // A last lone point costs less in the scalar code than a vector call.
     let vector = if N % 4 == 1 { N - 1 } else { N };
     for k in vector..N {

@@ -700,3 +700,188 @@ fn gradient_sum_avx2(
     }
     (sx, sy)
 }
+
+/// `true` when the AVX-512F kernels may run (detected once, as [`avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn avx512() -> bool {
+    use std::sync::OnceLock;
+    static USE: OnceLock<bool> = OnceLock::new();
+    *USE.get_or_init(|| avx2() && is_x86_feature_detected!("avx512f"))
+}
+
+/// [`det_lanes`] on eight points with AVX-512F; `None` without it (or for a table too large
+/// for the gathers' indices).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn det_lanes8(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    x: [f64; 8],
+    y: [f64; 8],
+    side: [f64; 8],
+) -> Option<[f64; 8]> {
+    let fits = data.len() < i32::MAX as usize
+        && width >= 1
+        && height >= 1
+        && data.len() == (width + 1) * (height + 1);
+    if !(fits && avx512()) {
+        return None;
+    }
+    // SAFETY: AVX-512F was detected at run time (`avx512()`).
+    Some(unsafe { det_lanes8_avx512(data, width, height, x, y, side) })
+}
+
+/// Off x86-64: never.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn det_lanes8(
+    _: &[u32],
+    _: usize,
+    _: usize,
+    _: [f64; 8],
+    _: [f64; 8],
+    _: [f64; 8],
+) -> Option<[f64; 8]> {
+    None
+}
+
+/// `IntegralImage::axis_batch` on eight lanes: (node index as i64, fraction).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn axis_pd8(
+    e: std::arch::x86_64::__m512d,
+    n: usize,
+) -> (std::arch::x86_64::__m512i, std::arch::x86_64::__m512d) {
+    use std::arch::x86_64::*;
+    const MAGIC: f64 = 4_503_599_627_370_496.0;
+    let set = _mm512_set1_pd;
+    let (zero, magic) = (_mm512_setzero_pd(), set(MAGIC));
+    let (nf, last) = (set(n as f64), set(n.saturating_sub(1) as f64));
+    let u = _mm512_add_pd(e, set(0.5));
+    let u = _mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(u, zero), zero, u);
+    let u = _mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(u, nf), nf, u);
+    let r = _mm512_sub_pd(_mm512_add_pd(u, magic), magic);
+    // One less where that rounded up (r - 1 there, r - 0 = r elsewhere).
+    let up = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, u);
+    let r = _mm512_sub_pd(r, _mm512_mask_blend_pd(up, zero, set(1.0)));
+    let fl = _mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, last), last, r);
+    let bits = _mm512_castpd_si512(_mm512_add_pd(fl, magic));
+    let i = _mm512_sub_epi64(bits, _mm512_set1_epi64(0x4330_0000_0000_0000));
+    (i, _mm512_sub_pd(u, fl))
+}
+
+/// `IntegralImage::at_node` on eight lanes (as [`at_node_pd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn at_node_pd8(
+    ptrs: [*const i64; 2],
+    (i, fu): (std::arch::x86_64::__m512i, std::arch::x86_64::__m512d),
+    (j, fv): (std::arch::x86_64::__m512i, std::arch::x86_64::__m512d),
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m512d) {
+    use std::arch::x86_64::*;
+    let k = _mm512_add_epi64(j, i);
+    // SAFETY: the only caller (`det_lanes8_avx512`) passes `ptrs` = the table and the table
+    // from entry `stride` on, and node indices clamped to `0..=width - 1` and
+    // `0..=height - 1` (`axis_pd8`), so `k + stride + 1 <= (height + 1) * stride - 1 <
+    // data.len()`: every 8-byte element (entries k, k + 1 of either) lies inside the table.
+    let (top, bottom) = unsafe {
+        (_mm512_i64gather_epi64::<4>(k, ptrs[0]), _mm512_i64gather_epi64::<4>(k, ptrs[1]))
+    };
+    // [k, k + 1] pairs: the low and high halves of each 64-bit lane.
+    let (a, b) = (_mm512_cvtepi64_epi32(top), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(top)));
+    let (c, e) =
+        (_mm512_cvtepi64_epi32(bottom), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(bottom)));
+    let ba = _mm256_sub_epi32(b, a);
+    let db = _mm512_cvtepu32_pd(ba);
+    let dc = _mm512_cvtepu32_pd(_mm256_sub_epi32(c, a));
+    let de = _mm512_cvtepi32_pd(_mm256_sub_epi32(_mm256_sub_epi32(e, c), ba));
+    let f = _mm512_add_pd(
+        _mm512_add_pd(_mm512_mul_pd(fu, db), _mm512_mul_pd(fv, dc)),
+        _mm512_mul_pd(_mm512_mul_pd(fu, fv), de),
+    );
+    (a, f)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn det_lanes8_avx512(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    x: [f64; 8],
+    y: [f64; 8],
+    side: [f64; 8],
+) -> [f64; 8] {
+    use std::arch::x86_64::*;
+    let stride = width + 1;
+    let top = data.as_ptr().cast::<i64>();
+    let bottom = data[stride..].as_ptr().cast::<i64>();
+    let set = _mm512_set1_pd;
+    let zero = _mm512_setzero_pd();
+    let one = set(1.0);
+    let loadu = |v: &[f64; 8]| {
+        // SAFETY: `v` holds eight f64 (unaligned load).
+        unsafe { _mm512_loadu_pd(v.as_ptr()) }
+    };
+    let (x, y, side) = (loadu(&x), loadu(&y), loadu(&side));
+    // `hessian::filter_offsets`.
+    let l = _mm512_div_pd(side, set(3.0));
+    let (half, mid, long) =
+        (_mm512_div_pd(side, set(2.0)), _mm512_div_pd(l, set(2.0)), _mm512_sub_pd(l, set(0.5)));
+    let sign = _mm512_set1_epi64(i64::MIN);
+    let neg = |v: __m512d| _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(v), sign));
+    let offsets = [
+        neg(half),
+        neg(mid),
+        neg(long),
+        _mm512_sub_pd(set(-0.5), l),
+        set(-0.5),
+        set(0.5),
+        _mm512_add_pd(set(0.5), l),
+        long,
+        mid,
+        half,
+    ];
+    let stride_v = _mm512_set1_epi64(stride as i64);
+    let mut xs = [(_mm512_setzero_si512(), zero); 10];
+    let mut ys = xs;
+    for ((xn, yn), &o) in xs.iter_mut().zip(ys.iter_mut()).zip(&offsets) {
+        *xn = axis_pd8(_mm512_add_pd(x, o), width);
+        let (j, f) = axis_pd8(_mm512_add_pd(y, o), height);
+        // Row nodes as table offsets (index * stride, exact in 64 bits).
+        *yn = (_mm512_mul_epu32(j, stride_v), f);
+    }
+    let ptrs = [top, bottom];
+    let at = |x: (__m512i, __m512d), y: (__m512i, __m512d)| at_node_pd8(ptrs, x, y);
+    // `IntegralImage::box_at_nodes` between nodes (x0, y0) and (x1, y1).
+    let b = |x0: usize, y0: usize, x1: usize, y1: usize| -> __m512d {
+        let (a, bb, c, d) =
+            (at(xs[x1], ys[y1]), at(xs[x0], ys[y1]), at(xs[x1], ys[y0]), at(xs[x0], ys[y0]));
+        let base = _mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(a.0, bb.0), c.0), d.0);
+        _mm512_add_pd(
+            _mm512_cvtepu32_pd(base),
+            _mm512_sub_pd(_mm512_sub_pd(a.1, bb.1), _mm512_sub_pd(c.1, d.1)),
+        )
+    };
+    // `hessian::det_from_nodes`.
+    let three = set(3.0);
+    let dxx = _mm512_sub_pd(b(0, 2, 9, 7), _mm512_mul_pd(three, b(1, 2, 8, 7)));
+    let dyy = _mm512_sub_pd(b(2, 0, 7, 9), _mm512_mul_pd(three, b(2, 1, 7, 8)));
+    let dxy = _mm512_add_pd(
+        _mm512_sub_pd(_mm512_sub_pd(b(3, 3, 4, 4), b(5, 3, 6, 4)), b(3, 5, 4, 6)),
+        b(5, 5, 6, 6),
+    );
+    let norm = _mm512_div_pd(one, _mm512_mul_pd(_mm512_mul_pd(set(255.0), side), side));
+    let w = set(f64::from(super::HESSIAN_DXY_WEIGHT));
+    let wxy = _mm512_mul_pd(_mm512_mul_pd(w, dxy), norm);
+    let det = _mm512_sub_pd(
+        _mm512_mul_pd(_mm512_mul_pd(dxx, norm), _mm512_mul_pd(dyy, norm)),
+        _mm512_mul_pd(wxy, wxy),
+    );
+    let mut out = [0.0f64; 8];
+    // SAFETY: `out` holds eight f64 (unaligned store).
+    unsafe { _mm512_storeu_pd(out.as_mut_ptr(), det) };
+    out
+}
