@@ -244,6 +244,14 @@ impl FastHessian {
         if let Some(n) = self.params.max_points {
             points.truncate(n);
         }
+        let (scale, position) = (self.params.refine_scale, self.params.refine_position);
+        if (scale || position) && super::simd::avx2() {
+            // The same per-point steps, their determinants computed in lanes across points.
+            points
+                .par_chunks_mut(BATCH)
+                .for_each(|chunk| refine_batch(integral, chunk, scale, position));
+            return points;
+        }
         if self.params.refine_scale {
             points.par_iter_mut().for_each(|p| p.scale = refined_scale(integral, p));
         }
@@ -624,14 +632,30 @@ const REFINE_RATIO: f64 = 1.12;
 /// errors on those blobs, 0.670 on the pairs). Costs ~10 % of a frame (9 filters of 8 boxes
 /// per point).
 fn refined_scale(integral: &IntegralImage, p: &Keypoint) -> f32 {
-    const N: usize = 2 * REFINE_SAMPLES as usize + 1;
+    let samples = scale_samples(p);
+    let dets = dets_at_lanes(integral, samples)
+        .unwrap_or_else(|| samples.map(|(x, y, side)| det_at(integral, x, y, side)));
+    scale_from_dets(p, &dets)
+}
+
+/// Samples of [`refined_scale`] and of [`refine_position`] per point.
+const N_REFINE: usize = 2 * REFINE_SAMPLES as usize + 1;
+/// Points refined together by [`refine_batch`] (`BATCH * N_REFINE` = 72 determinants: nine
+/// vectors of eight).
+const BATCH: usize = 8;
+
+/// The points `(x, y, side)` where [`refined_scale`] evaluates the determinant.
+fn scale_samples(p: &Keypoint) -> [(f64, f64, f64); N_REFINE] {
     let ratio_ln = REFINE_RATIO.ln();
     let l0 = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
     let (x, y) = (f64::from(p.x), f64::from(p.y));
-    let sides: [f64; N] =
-        std::array::from_fn(|k| l0 * ((k as f64 - f64::from(REFINE_SAMPLES)) * ratio_ln).exp());
-    let dets = dets_at_lanes(integral, sides.map(|side| (x, y, side)))
-        .unwrap_or_else(|| sides.map(|side| det_at(integral, x, y, side)));
+    std::array::from_fn(|k| (x, y, l0 * ((k as f64 - f64::from(REFINE_SAMPLES)) * ratio_ln).exp()))
+}
+
+/// [`refined_scale`] from the determinants at [`scale_samples`].
+fn scale_from_dets(p: &Keypoint, dets: &[f64; N_REFINE]) -> f32 {
+    const N: usize = N_REFINE;
+    let ratio_ln = REFINE_RATIO.ln();
     let best = (0..N).fold(0, |b, k| if dets[k] > dets[b] { k } else { b });
     if best < 2 || best + 2 >= N {
         return p.scale;
@@ -671,13 +695,8 @@ fn refine_position(integral: &IntegralImage, p: &mut Keypoint) {
     let side = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
     let d = REFINE_STEP * f64::from(p.scale);
     let (x, y) = (f64::from(p.x), f64::from(p.y));
-    let t = |k: i32| f64::from(k) * d;
-    // Grid samples in the order they are used below.
-    const GRID: [(i32, i32); 9] =
-        [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, 1), (1, -1), (-1, -1)];
-    if let Some(v) = dets_at_lanes(integral, GRID.map(|(i, j)| (x + t(i), y + t(j), side))) {
-        let [c0, fxp, fxm, fyp, fym, fpp, fmp, fpm, fmm] = v;
-        return move_to_peak(p, (x, y, d), c0, [fxp, fxm, fyp, fym], [fpp, fmp, fpm, fmm]);
+    if let Some(v) = dets_at_lanes(integral, position_samples(p)) {
+        return position_from_dets(p, &v);
     }
     // The nine evaluations share three columns and three rows of axis lookups.
     let offsets = filter_offsets(side);
@@ -691,6 +710,97 @@ fn refine_position(integral: &IntegralImage, p: &mut Keypoint) {
     let c0 = f(0, 0);
     let axes = [f(1, 0), f(-1, 0), f(0, 1), f(0, -1)];
     move_to_peak(p, (x, y, d), c0, axes, [f(1, 1), f(-1, 1), f(1, -1), f(-1, -1)]);
+}
+
+/// The points `(x, y, side)` where [`refine_position`] evaluates the determinant, in the
+/// order of [`position_from_dets`].
+fn position_samples(p: &Keypoint) -> [(f64, f64, f64); N_REFINE] {
+    let side = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
+    let d = REFINE_STEP * f64::from(p.scale);
+    let (x, y) = (f64::from(p.x), f64::from(p.y));
+    let t = |k: i32| f64::from(k) * d;
+    const GRID: [(i32, i32); N_REFINE] =
+        [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, 1), (1, -1), (-1, -1)];
+    GRID.map(|(i, j)| (x + t(i), y + t(j), side))
+}
+
+/// [`refine_position`] from the determinants at [`position_samples`].
+fn position_from_dets(p: &mut Keypoint, v: &[f64; N_REFINE]) {
+    let d = REFINE_STEP * f64::from(p.scale);
+    let (x, y) = (f64::from(p.x), f64::from(p.y));
+    let [c0, fxp, fxm, fyp, fym, fpp, fmp, fpm, fmm] = *v;
+    move_to_peak(p, (x, y, d), c0, [fxp, fxm, fyp, fym], [fpp, fmp, fpm, fmm]);
+}
+
+/// [`refined_scale`] then [`refine_position`] and [`refined_scale`] once more (as enabled)
+/// on each of up to [`BATCH`] points, every step's determinants computed together.
+fn refine_batch(integral: &IntegralImage, points: &mut [Keypoint], scale: bool, position: bool) {
+    let n = points.len().min(BATCH);
+    let mut samples = [(0.0, 0.0, 0.0); BATCH * N_REFINE];
+    let mut dets = [0.0f64; BATCH * N_REFINE];
+    let mut step = |points: &mut [Keypoint],
+                    make: fn(&Keypoint) -> [(f64, f64, f64); N_REFINE],
+                    apply: &dyn Fn(&mut Keypoint, &[f64; N_REFINE])| {
+        for (chunk, p) in samples.chunks_exact_mut(N_REFINE).zip(points.iter()) {
+            chunk.copy_from_slice(&make(p));
+        }
+        dets_batch(integral, &samples[..n * N_REFINE], &mut dets[..n * N_REFINE]);
+        for (chunk, p) in dets.chunks_exact(N_REFINE).zip(points.iter_mut()) {
+            let d: &[f64; N_REFINE] = chunk.try_into().unwrap_or(&[f64::NAN; N_REFINE]);
+            apply(p, d);
+        }
+    };
+    let rescale = |p: &mut Keypoint, d: &[f64; N_REFINE]| p.scale = scale_from_dets(p, d);
+    if scale {
+        step(points, scale_samples, &rescale);
+    }
+    if position {
+        step(points, position_samples, &position_from_dets);
+        if scale {
+            // Once more at the refined position.
+            step(points, scale_samples, &rescale);
+        }
+    }
+}
+
+/// [`det_at`] at each of `points` into `out`: eight lanes at a time with AVX-512, four with
+/// AVX2, the rest in the scalar code (the same bits).
+fn dets_batch(integral: &IntegralImage, points: &[(f64, f64, f64)], out: &mut [f64]) {
+    let (data, w, h) = (integral.data(), integral.width(), integral.height());
+    let mut done = 0;
+    for (pts, o) in points.chunks_exact(8).zip(out.chunks_exact_mut(8)) {
+        let lanes: [(f64, f64, f64); 8] = std::array::from_fn(|k| pts[k]);
+        let Some(d) = super::simd::det_lanes8(
+            data,
+            w,
+            h,
+            lanes.map(|p| p.0),
+            lanes.map(|p| p.1),
+            lanes.map(|p| p.2),
+        ) else {
+            break;
+        };
+        o.copy_from_slice(&d);
+        done += 8;
+    }
+    for (pts, o) in points[done..].chunks_exact(4).zip(out[done..].chunks_exact_mut(4)) {
+        let lanes: [(f64, f64, f64); 4] = std::array::from_fn(|k| pts[k]);
+        let Some(d) = super::simd::det_lanes(
+            data,
+            w,
+            h,
+            lanes.map(|p| p.0),
+            lanes.map(|p| p.1),
+            lanes.map(|p| p.2),
+        ) else {
+            break;
+        };
+        o.copy_from_slice(&d);
+        done += 4;
+    }
+    for (&(x, y, side), o) in points[done..].iter().zip(&mut out[done..]) {
+        *o = det_at(integral, x, y, side);
+    }
 }
 
 /// The quadratic fit of [`refine_position`]: `c0` at the point, `axes` at `(+-d, 0)`,
@@ -1031,6 +1141,32 @@ mod tests {
             });
             let want = points.map(|(x, y, side)| det_at(&integral, x, y, side));
             if let Some(got) = dets_at_lanes(&integral, points) {
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{points:?}");
+            }
+            // The batched path: 8 + 1 and 4 + 4 + 1 lanes.
+            let mut got = [0.0f64; 9];
+            dets_batch(&integral, &points, &mut got);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{points:?}");
+            #[cfg(target_arch = "x86_64")]
+            if super::super::simd::avx2() {
+                let mut got = [0.0f64; 9];
+                for (c, o) in points.chunks(4).zip(got.chunks_mut(4)) {
+                    if c.len() == 4 {
+                        let lanes: [(f64, f64, f64); 4] = std::array::from_fn(|k| c[k]);
+                        let d = super::super::simd::det_lanes(
+                            integral.data(),
+                            integral.width(),
+                            integral.height(),
+                            lanes.map(|p| p.0),
+                            lanes.map(|p| p.1),
+                            lanes.map(|p| p.2),
+                        )
+                        .expect("AVX2");
+                        o.copy_from_slice(&d);
+                    } else {
+                        o[0] = det_at(&integral, c[0].0, c[0].1, c[0].2);
+                    }
+                }
                 assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{points:?}");
             }
         }
