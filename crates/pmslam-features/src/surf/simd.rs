@@ -438,6 +438,29 @@ fn row_maxima_avx2(
     threshold: f32,
     out: &mut Vec<usize>,
 ) {
+    // The ratios (each 1 or 2, checked by `row_maxima`) as constants.
+    match ratio {
+        [1, 1, 1] => row_maxima_q::<1, 1, 1>(rows, lo, hi, threshold, out),
+        [2, 2, 1] => row_maxima_q::<2, 2, 1>(rows, lo, hi, threshold, out),
+        [2, 1, 1] => row_maxima_q::<2, 1, 1>(rows, lo, hi, threshold, out),
+        [1, 1, 2] => row_maxima_q::<1, 1, 2>(rows, lo, hi, threshold, out),
+        [1, 2, 1] => row_maxima_q::<1, 2, 1>(rows, lo, hi, threshold, out),
+        [1, 2, 2] => row_maxima_q::<1, 2, 2>(rows, lo, hi, threshold, out),
+        [2, 1, 2] => row_maxima_q::<2, 1, 2>(rows, lo, hi, threshold, out),
+        _ => row_maxima_q::<2, 2, 2>(rows, lo, hi, threshold, out),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn row_maxima_q<const Q0: usize, const Q1: usize, const Q2: usize>(
+    rows: &[[&[f32]; 3]; 3],
+    lo: usize,
+    hi: usize,
+    threshold: f32,
+    out: &mut Vec<usize>,
+) {
+    let ratio = [Q0, Q1, Q2];
     use std::arch::x86_64::*;
     // The 26 neighbours: offsets -1, 0, +1 in each of the nine rows, less the centre.
     let is_neighbour = |l: usize, r: usize, d: usize| !(l == 1 && r == 1 && d == 1);
@@ -450,7 +473,10 @@ fn row_maxima_avx2(
             })
     };
     // Vectors of eight centres while every neighbour load stays inside its row slice.
-    let fits = |i: usize| (0..3).all(|l| rows[l].iter().all(|r| (i + 9) * ratio[l] <= r.len()));
+    // (i + 9) q <= len for every row of every layer.
+    let limit =
+        (0..3).flat_map(|l| rows[l].iter().map(move |r| r.len() / ratio[l])).min().unwrap_or(0);
+    let fits = |i: usize| i + 9 <= limit;
     // Eight entries `(at + k) * q`, k = 0..8, of `r` (q = 1 or 2).
     let load = |r: &[f32], at: usize, q: usize| -> __m256 {
         if q == 1 {
