@@ -878,7 +878,8 @@ impl PhaseTable {
         self.step = step;
         self.phase = stride.div_ceil(step);
         self.row = step * self.phase;
-        self.data.clear();
+        // Every entry the layers read is rewritten below; the rest (past a phase's last
+        // column) is never read, so the buffer is only zero-filled where it grows.
         self.data.resize(self.row * rows, 0);
         let table = integral.data();
         let phase = self.phase;
