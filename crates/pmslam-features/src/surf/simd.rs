@@ -29,10 +29,12 @@ pub(crate) fn avx2() -> bool {
 }
 
 /// The descriptor's 21x21 cells padded to whole vectors of eight.
+#[cfg(target_arch = "x86_64")]
 const FLAT_CELLS: usize = 448;
 
 /// Per flat cell `n` (see `exact_cells_avx2`): `a - 10` and `b - 10` for its column
 /// `a = n % 21` and row `b = n / 21`, as `f32` (exact), the padding repeating the last cell.
+#[cfg(target_arch = "x86_64")]
 #[allow(clippy::type_complexity)]
 static CELL_OFFSETS: std::sync::LazyLock<([f32; FLAT_CELLS], [f32; FLAT_CELLS])> =
     std::sync::LazyLock::new(|| {
@@ -45,6 +47,7 @@ static CELL_OFFSETS: std::sync::LazyLock<([f32; FLAT_CELLS], [f32; FLAT_CELLS])>
 
 /// Inputs of [`exact_cells`]: the integral table and the point's lattice.
 #[derive(Debug)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) struct CellLattice<'a> {
     /// The table, row-major.
     pub data: &'a [u32],
