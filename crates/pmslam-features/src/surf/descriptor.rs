@@ -4,7 +4,7 @@ use std::f32::consts::{PI, TAU};
 
 use rayon::prelude::*;
 
-use super::{IntegralImage, Keypoint};
+use super::{IntegralImage, Keypoint, simd};
 use crate::FeatureError;
 
 /// Orientation: Haar responses are sampled within this radius, in units of the scale `s`.
@@ -127,6 +127,10 @@ pub struct SurfDescriptor {
     /// Per sample index (0..20): the one-axis Gaussian weight times the bilinear weights of
     /// the two nearest sub-regions (`soft_binning`), or of its own sub-region only.
     bins: [[(usize, f32); 2]; SAMPLES],
+    /// With `soft_binning` (two distinct bins per sample): the same weights dense, per sample
+    /// `u` the weight of bin `b` repeated for the four sums at `[4 b..4 b + 4]` (0 for the
+    /// other bins).
+    dense_bins: Option<Box<[[f32; 4 * SUBREGIONS]; SAMPLES]>>,
 }
 
 /// Half-side of a Haar wavelet of the orientation, in lattice steps.
@@ -208,7 +212,16 @@ impl SurfDescriptor {
                 [(u / SAMPLES_PER_SUBREGION, g), (u / SAMPLES_PER_SUBREGION, 0.0)]
             }
         });
-        Ok(Self { params, orientation_samples, gradient_mask, bins })
+        let dense_bins = params.soft_binning.then(|| {
+            let mut dense = Box::new([[0.0f32; 4 * SUBREGIONS]; SAMPLES]);
+            for (row, entries) in dense.iter_mut().zip(&bins) {
+                for &(b, w) in entries {
+                    row[4 * b..4 * b + 4].fill(w);
+                }
+            }
+            dense
+        });
+        Ok(Self { params, orientation_samples, gradient_mask, bins, dense_bins })
     }
 
     /// The parameters.
@@ -290,21 +303,16 @@ impl SurfDescriptor {
             // Every row of the mask sums to zero (each wavelet's rows do), so subtracting the
             // row's first node is exact and leaves box sums, small non-negative integers.
             // Nodes are read and summed in one pass, row by row, in lattice order.
-            let (mut sx, mut sy) = (0.0f64, 0.0f64);
-            let term = |c: Corner, base: u32, m: &[f64; 2], sx: &mut f64, sy: &mut f64| {
-                let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
-                *sx += m[0] * v;
-                *sy += m[1] * v;
-            };
-            for (&(iv, fv), mask) in rows.iter().zip(self.gradient_mask.iter()) {
-                let first = Corner::from_cell(integral, cols[0].0, cols[0].1, iv, fv);
-                let base = first.base;
-                term(first, base, &mask[0], &mut sx, &mut sy);
-                for (&(iu, fu), m) in cols[1..].iter().zip(&mask[1..]) {
-                    let c = Corner::from_cell(integral, iu, fu, iv, fv);
-                    term(c, base, m, &mut sx, &mut sy);
-                }
-            }
+            let simd = simd::gradient_sum(
+                integral.data(),
+                integral.width(),
+                integral.height(),
+                &cols,
+                &rows,
+                &self.gradient_mask,
+            );
+            let (sx, sy) =
+                simd.unwrap_or_else(|| gradient_sum(integral, &cols, &rows, &self.gradient_mask));
             if sx == 0.0 && sy == 0.0 {
                 return 0.0;
             }
@@ -374,7 +382,7 @@ impl SurfDescriptor {
         let half = s / 2.0;
         let mut cell = [[0.0f32; CELLS]; CELLS];
         if self.params.exact_sampling {
-            exact_cells(integral, kp, s, sin, cos, half, &mut cell);
+            exact_cells(integral, kp, s, sin, cos, half, &mut cell, false);
         } else {
             // Bay et al.: whole-pixel cells of side round(s) at rounded positions.
             let side = (s.round() as isize).max(1);
@@ -393,6 +401,29 @@ impl SurfDescriptor {
         // The Gaussian and the sub-region weights are products of one-axis factors: each row
         // of samples is summed into four column bins first, then the rows into row bins.
         let mut sums = [[0.0f32; 4]; SUBREGIONS * SUBREGIONS];
+        if let Some(dense) = &self.dense_bins {
+            descriptor_sums(&cell, dense, &self.bins, &mut sums);
+        } else {
+            self.hard_sums(&cell, &mut sums);
+        }
+        let mut values = [0.0f32; DESCRIPTOR_LEN];
+        for (chunk, sub) in values.chunks_exact_mut(4).zip(&sums) {
+            chunk.copy_from_slice(sub);
+        }
+        let norm = values.iter().map(|v| v * v).sum::<f32>().sqrt();
+        if norm > 0.0 {
+            values.iter_mut().for_each(|v| *v /= norm);
+        }
+        Descriptor { values, laplacian_positive: kp.laplacian_positive }
+    }
+
+    /// The 4x4x4 sums of the 20x20 samples with hard or shared bins, entry by entry (the
+    /// reference order of [`descriptor_sums`]).
+    fn hard_sums(
+        &self,
+        cell: &[[f32; CELLS]; CELLS],
+        sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
+    ) {
         for v in 0..SAMPLES {
             let mut row_bins = [[0.0f32; 4]; SUBREGIONS];
             for u in 0..SAMPLES {
@@ -418,16 +449,100 @@ impl SurfDescriptor {
                 }
             }
         }
-        let mut values = [0.0f32; DESCRIPTOR_LEN];
-        for (chunk, sub) in values.chunks_exact_mut(4).zip(&sums) {
-            chunk.copy_from_slice(sub);
-        }
-        let norm = values.iter().map(|v| v * v).sum::<f32>().sqrt();
-        if norm > 0.0 {
-            values.iter_mut().for_each(|v| *v /= norm);
-        }
-        Descriptor { values, laplacian_positive: kp.laplacian_positive }
     }
+}
+
+/// The descriptor sums with soft bins ([`SurfDescriptor::hard_sums`] with the same bits):
+/// per row of samples the four column bins accumulate every sample with the dense weights
+/// (the zero weights add ±0 to sums that are never -0, which leaves them unchanged), then
+/// the row goes to its two row bins. Runs the AVX2 build when available.
+fn descriptor_sums(
+    cell: &[[f32; CELLS]; CELLS],
+    dense: &[[f32; 4 * SUBREGIONS]; SAMPLES],
+    bins: &[[(usize, f32); 2]; SAMPLES],
+    sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if simd::avx2() {
+        #[allow(unsafe_code)]
+        // SAFETY: `simd::avx2()` is true only when AVX2 was detected at run time.
+        unsafe {
+            descriptor_sums_avx2(cell, dense, bins, sums);
+        }
+        return;
+    }
+    descriptor_sums_body(cell, dense, bins, sums);
+}
+
+/// [`descriptor_sums_body`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn descriptor_sums_avx2(
+    cell: &[[f32; CELLS]; CELLS],
+    dense: &[[f32; 4 * SUBREGIONS]; SAMPLES],
+    bins: &[[(usize, f32); 2]; SAMPLES],
+    sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
+) {
+    descriptor_sums_body(cell, dense, bins, sums);
+}
+
+#[inline(always)]
+fn descriptor_sums_body(
+    cell: &[[f32; CELLS]; CELLS],
+    dense: &[[f32; 4 * SUBREGIONS]; SAMPLES],
+    bins: &[[(usize, f32); 2]; SAMPLES],
+    sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
+) {
+    for v in 0..SAMPLES {
+        let (top, bottom) = (&cell[v], &cell[v + 1]);
+        // Wavelets in the keypoint's frame, as in `hard_sums`: (Σdx, Σ|dx|, Σdy, Σ|dy|).
+        let mut r = [[0.0f32; 4]; SAMPLES];
+        for (u, ru) in r.iter_mut().enumerate() {
+            let (c00, c01, c10, c11) = (top[u], top[u + 1], bottom[u], bottom[u + 1]);
+            let rx = c01 + c11 - c00 - c10;
+            let ry = c10 + c11 - c00 - c01;
+            *ru = [rx, rx.abs(), ry, ry.abs()];
+        }
+        let mut row_bins = [0.0f32; 4 * SUBREGIONS];
+        for (w, ru) in dense.iter().zip(&r) {
+            for (j, acc) in row_bins.iter_mut().enumerate() {
+                *acc += w[j] * ru[j % 4];
+            }
+        }
+        for &(bv, wv) in &bins[v] {
+            let k = (bv & (SUBREGIONS - 1)) * SUBREGIONS;
+            for (acc, x) in sums[k..k + SUBREGIONS].as_flattened_mut().iter_mut().zip(&row_bins) {
+                *acc += wv * x;
+            }
+        }
+    }
+}
+
+/// The orientation's gradient sum on the 17x17 lattice at `cols` x `rows` (each row's nodes
+/// less its first, weighted by `mask`, summed in lattice order); the portable reference of
+/// `simd::gradient_sum`.
+fn gradient_sum(
+    integral: &IntegralImage,
+    cols: &[(usize, f32); LATTICE],
+    rows: &[(usize, f32); LATTICE],
+    mask: &[[[f64; 2]; LATTICE]; LATTICE],
+) -> (f64, f64) {
+    let (mut sx, mut sy) = (0.0f64, 0.0f64);
+    let term = |c: Corner, base: u32, m: &[f64; 2], sx: &mut f64, sy: &mut f64| {
+        let v = f64::from(c.base.wrapping_sub(base)) + f64::from(c.frac);
+        *sx += m[0] * v;
+        *sy += m[1] * v;
+    };
+    for (&(iv, fv), mask) in rows.iter().zip(mask.iter()) {
+        let first = Corner::from_cell(integral, cols[0].0, cols[0].1, iv, fv);
+        let base = first.base;
+        term(first, base, &mask[0], &mut sx, &mut sy);
+        for (&(iu, fu), m) in cols[1..].iter().zip(&mask[1..]) {
+            let c = Corner::from_cell(integral, iu, fu, iv, fv);
+            term(c, base, m, &mut sx, &mut sy);
+        }
+    }
+    (sx, sy)
 }
 
 /// Cells of the descriptor lattice (per side).
@@ -508,10 +623,18 @@ fn exact_cells(
     cos: f32,
     half: f32,
     cell: &mut [[f32; CELLS]; CELLS],
+    force_portable: bool,
 ) {
     let (w, h) = (integral.width(), integral.height());
     let stride = integral.stride();
     let d = integral.data();
+    if !force_portable {
+        let lattice =
+            simd::CellLattice { data: d, width: w, height: h, x: kp.x, y: kp.y, s, sin, cos, half };
+        if simd::exact_cells(&lattice, cell) {
+            return;
+        }
+    }
     let off: [f32; CELLS] = std::array::from_fn(|a| (a as f32 - SAMPLES as f32 / 2.0) * s);
     // cx = kp.x + cos ou - sin ov, cy = kp.y + sin ou + cos ov, evaluated left to right.
     let px: [f32; CELLS] = std::array::from_fn(|a| kp.x + cos * off[a]);
@@ -697,6 +820,88 @@ mod tests {
                     let (i, f) = Corner::axis(e[k], n);
                     assert_eq!((idx[k], frac[k].to_bits()), (3 * i, f.to_bits()), "{} {n}", e[k]);
                 }
+            }
+        }
+    }
+
+    /// A noise texture and its table (tests of the vector kernels).
+    fn noise_table(w: u32, h: u32, seed: u64) -> IntegralImage {
+        let mut state = seed | 1;
+        let img = image::GrayImage::from_fn(w, h, |_, _| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            image::Luma([(state >> 56) as u8])
+        });
+        IntegralImage::from_gray(&img)
+    }
+
+    #[test]
+    fn vector_cells_equal_the_portable_cells_bit_for_bit() {
+        // Points inside, across the border and outside, at many scales and angles; on a CPU
+        // without AVX2 both runs take the portable path.
+        let table = noise_table(67, 45, 0x9e37_79b9_7f4a_7c15);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for _ in 0..400 {
+            let kp = Keypoint {
+                x: next() * 100.0 - 16.0,
+                y: next() * 80.0 - 16.0,
+                scale: 0.3 + next() * 5.0,
+                response: 1.0,
+                laplacian_positive: true,
+                angle: None,
+                octave: 0,
+            };
+            let (sin, cos) = (next() * TAU).sin_cos();
+            let s = kp.scale;
+            let (mut fast, mut portable) = ([[0.0f32; CELLS]; CELLS], [[0.0f32; CELLS]; CELLS]);
+            exact_cells(&table, &kp, s, sin, cos, s / 2.0, &mut fast, false);
+            exact_cells(&table, &kp, s, sin, cos, s / 2.0, &mut portable, true);
+            for (a, b) in fast.iter().flatten().zip(portable.iter().flatten()) {
+                assert_eq!(a.to_bits(), b.to_bits(), "{kp:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn vector_gradient_sums_equal_the_portable_sums_bit_for_bit() {
+        let table = noise_table(61, 53, 0x2545_f491_4f6c_dd1d);
+        let surf = SurfDescriptor::new(DescriptorParams::default()).expect("valid parameters");
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for _ in 0..300 {
+            let (x, y, step) = (next() * 90.0 - 15.0, next() * 80.0 - 15.0, 0.3 + next() * 4.0);
+            let axis = |centre: f32, n: usize| -> [(usize, f32); LATTICE] {
+                std::array::from_fn(|k| {
+                    Corner::axis(centre + (k as f32 - LATTICE_R as f32) * step, n)
+                })
+            };
+            let (cols, rows) = (axis(x, table.width()), axis(y, table.height()));
+            let want = gradient_sum(&table, &cols, &rows, &surf.gradient_mask);
+            let got = simd::gradient_sum(
+                table.data(),
+                table.width(),
+                table.height(),
+                &cols,
+                &rows,
+                &surf.gradient_mask,
+            );
+            if let Some(got) = got {
+                assert_eq!(
+                    (got.0.to_bits(), got.1.to_bits()),
+                    (want.0.to_bits(), want.1.to_bits())
+                );
             }
         }
     }

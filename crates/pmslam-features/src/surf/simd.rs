@@ -1,0 +1,916 @@
+//! Wider-vector (AVX2) builds of the SURF hot loops, chosen at run time.
+//!
+//! Every kernel here performs the same IEEE operations, in the same order per value, as the
+//! portable code it replaces (lanes only run independent values side by side; no fused
+//! multiply-add, no reordered sums), so the results are bit-identical; the unit tests of
+//! each caller compare the two paths. The portable code stays the default on CPUs without
+//! AVX2 and when the environment variable `PMSLAM_SURF_PORTABLE` is set (to check the two
+//! paths against each other, e.g. with the fingerprint test).
+// The intrinsics need `unsafe` (target features, raw-pointer gathers); each use states why
+// it is sound.
+#![allow(unsafe_code)]
+
+/// `true` when the AVX2 kernels may run (detected once; `PMSLAM_SURF_PORTABLE` disables them).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn avx2() -> bool {
+    use std::sync::OnceLock;
+    static USE: OnceLock<bool> = OnceLock::new();
+    *USE.get_or_init(|| {
+        std::env::var_os("PMSLAM_SURF_PORTABLE").is_none() && is_x86_feature_detected!("avx2")
+    })
+}
+
+/// No AVX2 kernels off x86-64.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline]
+pub(crate) fn avx2() -> bool {
+    false
+}
+
+/// The descriptor's 21x21 cells padded to whole vectors of eight.
+#[cfg(target_arch = "x86_64")]
+const FLAT_CELLS: usize = 448;
+
+/// Per flat cell `n` (see `exact_cells_avx2`): `a - 10` and `b - 10` for its column
+/// `a = n % 21` and row `b = n / 21`, as `f32` (exact), the padding repeating the last cell.
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::type_complexity)]
+static CELL_OFFSETS: std::sync::LazyLock<([f32; FLAT_CELLS], [f32; FLAT_CELLS])> =
+    std::sync::LazyLock::new(|| {
+        let n = |k: usize| k.min(21 * 21 - 1);
+        (
+            std::array::from_fn(|k| (n(k) % 21) as f32 - 10.0),
+            std::array::from_fn(|k| (n(k) / 21) as f32 - 10.0),
+        )
+    });
+
+/// Inputs of [`exact_cells`]: the integral table and the point's lattice.
+#[derive(Debug)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+pub(crate) struct CellLattice<'a> {
+    /// The table, row-major.
+    pub data: &'a [u32],
+    /// Image width (the table is one larger each way).
+    pub width: usize,
+    /// Image height.
+    pub height: usize,
+    /// The keypoint's column.
+    pub x: f32,
+    /// The keypoint's row.
+    pub y: f32,
+    /// Its scale (the cell spacing and side).
+    pub s: f32,
+    /// Sine of the orientation.
+    pub sin: f32,
+    /// Cosine of the orientation.
+    pub cos: f32,
+    /// Half the cell side.
+    pub half: f32,
+}
+
+/// The descriptor's 21x21 exact cells (as `descriptor::exact_cells`) with AVX2 gathers;
+/// `false` (and `cell` untouched) when AVX2 is unavailable or the table is too large for
+/// 32-bit gather indices.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn exact_cells(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) -> bool {
+    // Indices (and k + stride + 1) must fit i32, positions 2^23 (the rounding trick).
+    let fits = lat.data.len() < i32::MAX as usize
+        && lat.width < 1 << 23
+        && lat.height < 1 << 23
+        && lat.width >= 1
+        && lat.height >= 1
+        && lat.data.len() == (lat.width + 1) * (lat.height + 1);
+    if !(fits && avx2()) {
+        return false;
+    }
+    // SAFETY: AVX2 was detected at run time (`avx2()`).
+    unsafe { exact_cells_avx2(lat, cell) };
+    true
+}
+
+/// Off x86-64: never (the portable code runs).
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn exact_cells(_: &CellLattice<'_>, _: &mut [[f32; 21]; 21]) -> bool {
+    false
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
+    use std::arch::x86_64::*;
+    let stride = lat.width + 1;
+    let d = lat.data;
+    // Base pointers of the top and bottom pairs of a table cell (safe slicing:
+    // `stride + 1 < len`); each pair is read as one 64-bit gather element.
+    let top = d.as_ptr().cast::<i64>();
+    let bottom = d[stride..].as_ptr().cast::<i64>();
+    let zero = _mm256_setzero_ps();
+    let magic = _mm256_set1_ps(8_388_608.0);
+    let magic_bits = _mm256_set1_epi32(0x4B00_0000);
+    let half_px = _mm256_set1_ps(0.5);
+    let half = _mm256_set1_ps(lat.half);
+    let nfx = _mm256_set1_ps(lat.width as f32);
+    let nfy = _mm256_set1_ps(lat.height as f32);
+    let lastx = _mm256_set1_epi32((lat.width - 1) as i32);
+    let lasty = _mm256_set1_epi32((lat.height - 1) as i32);
+    let stride_v = _mm256_set1_epi32(stride as i32);
+    // `descriptor::axis_batch` lane by lane: (index k, fraction u - k).
+    let axis = |e: __m256, nf: __m256, last: __m256i| -> (__m256i, __m256) {
+        let u = _mm256_add_ps(e, half_px);
+        let u = _mm256_blendv_ps(zero, u, _mm256_cmp_ps::<_CMP_GT_OQ>(u, zero));
+        let u = _mm256_blendv_ps(nf, u, _mm256_cmp_ps::<_CMP_LT_OQ>(u, nf));
+        let t = _mm256_add_ps(u, magic);
+        let k = _mm256_sub_epi32(_mm256_castps_si256(t), magic_bits);
+        // The comparison mask is -1 where the rounding went up: one less there.
+        let up = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(_mm256_sub_ps(t, magic), u));
+        let k = _mm256_min_epi32(_mm256_add_epi32(k, up), last);
+        (k, _mm256_sub_ps(u, _mm256_cvtepi32_ps(k)))
+    };
+    // `descriptor::corner_at` on eight table indices.
+    let corner = |k: __m256i, fu: __m256, fv: __m256| -> (__m256i, __m256) {
+        // Lanes 0, 1, 4, 5 gather into `lo`, 2, 3, 6, 7 into `hi` (pairs [entry k, k + 1]),
+        // so the even and odd entries of (lo, hi) per 128-bit half are lanes 0..8 in order.
+        let k = _mm256_permute4x64_epi64::<0b11_01_10_00>(k);
+        let (lo, hi) = (_mm256_castsi256_si128(k), _mm256_extracti128_si256::<1>(k));
+        // SAFETY: every index is `ky * stride + kx` with `0 <= kx <= width - 1` and
+        // `0 <= ky <= height - 1` (clamped by `axis`), so `k + stride + 1 <= (height + 1) *
+        // stride - 1 < data.len()`: each 8-byte element (entries k, k + 1 from `d`, or
+        // k + stride, k + stride + 1) lies inside `d`; AVX2 is enabled in this function.
+        let (t0, t1, b0, b1) = unsafe {
+            (
+                _mm256_i32gather_epi64::<4>(top, lo),
+                _mm256_i32gather_epi64::<4>(top, hi),
+                _mm256_i32gather_epi64::<4>(bottom, lo),
+                _mm256_i32gather_epi64::<4>(bottom, hi),
+            )
+        };
+        let even = |x: __m256i, y: __m256i| {
+            _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
+                _mm256_castsi256_ps(x),
+                _mm256_castsi256_ps(y),
+            ))
+        };
+        let odd = |x: __m256i, y: __m256i| {
+            _mm256_castps_si256(_mm256_shuffle_ps::<0b11_01_11_01>(
+                _mm256_castsi256_ps(x),
+                _mm256_castsi256_ps(y),
+            ))
+        };
+        let (a, b, c, e) = (even(t0, t1), odd(t0, t1), even(b0, b1), odd(b0, b1));
+        let ba = _mm256_sub_epi32(b, a);
+        let db = _mm256_cvtepi32_ps(ba);
+        let dc = _mm256_cvtepi32_ps(_mm256_sub_epi32(c, a));
+        let de = _mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_sub_epi32(e, c), ba));
+        let f = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(fu, db), _mm256_mul_ps(fv, dc)),
+            _mm256_mul_ps(_mm256_mul_ps(fu, fv), de),
+        );
+        (a, f)
+    };
+    let (sin, cos) = (_mm256_set1_ps(lat.sin), _mm256_set1_ps(lat.cos));
+    let (kx, ky, side) = (_mm256_set1_ps(lat.x), _mm256_set1_ps(lat.y), _mm256_set1_ps(lat.s));
+    // The 441 cells as one run of 56 vectors of eight (cell n = row n / 21, column n % 21; the
+    // last seven lanes repeat cell 440): every lane computes `descriptor::exact_cells`'s
+    // expressions for its cell.
+    let mut out = [0.0f32; FLAT_CELLS];
+    let (cols, rows) = &*CELL_OFFSETS;
+    for ((dst, ca), cb) in
+        out.chunks_exact_mut(8).zip(cols.chunks_exact(8)).zip(rows.chunks_exact(8))
+    {
+        // SAFETY: each chunk holds eight f32 (unaligned loads).
+        let (ca, cb) = unsafe { (_mm256_loadu_ps(ca.as_ptr()), _mm256_loadu_ps(cb.as_ptr())) };
+        // off[a], off[b] = (index - 10) s; px = x + cos off[a], py = y + sin off[a].
+        let (oa, ob) = (_mm256_mul_ps(ca, side), _mm256_mul_ps(cb, side));
+        let px = _mm256_add_ps(kx, _mm256_mul_ps(cos, oa));
+        let py = _mm256_add_ps(ky, _mm256_mul_ps(sin, oa));
+        let (sv, cv) = (_mm256_mul_ps(sin, ob), _mm256_mul_ps(cos, ob));
+        let cx = _mm256_sub_ps(px, sv);
+        let cy = _mm256_add_ps(py, cv);
+        let (x0, u0) = axis(_mm256_sub_ps(cx, half), nfx, lastx);
+        let (x1, u1) = axis(_mm256_add_ps(cx, half), nfx, lastx);
+        let (y0, v0) = axis(_mm256_sub_ps(cy, half), nfy, lasty);
+        let (y1, v1) = axis(_mm256_add_ps(cy, half), nfy, lasty);
+        let (y0, y1) = (_mm256_mullo_epi32(y0, stride_v), _mm256_mullo_epi32(y1, stride_v));
+        let (b11, f11) = corner(_mm256_add_epi32(y1, x1), u1, v1);
+        let (b01, f01) = corner(_mm256_add_epi32(y1, x0), u0, v1);
+        let (b10, f10) = corner(_mm256_add_epi32(y0, x1), u1, v0);
+        let (b00, f00) = corner(_mm256_add_epi32(y0, x0), u0, v0);
+        let base = _mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(b11, b01), b10), b00);
+        let frac =
+            _mm256_add_ps(_mm256_sub_ps(_mm256_sub_ps(_mm256_add_ps(zero, f11), f01), f10), f00);
+        let value = _mm256_add_ps(_mm256_cvtepi32_ps(base), frac);
+        // SAFETY: `dst` holds eight f32 (unaligned store).
+        unsafe { _mm256_storeu_ps(dst.as_mut_ptr(), value) };
+    }
+    cell.as_flattened_mut().copy_from_slice(&out[..21 * 21]);
+}
+
+/// `hessian::det_at` (the real-valued box-filter determinant) at four points with AVX2:
+/// lane `k` is `(x[k], y[k], side[k])`. `None` when AVX2 is unavailable or the table is too
+/// large for 32-bit gather indices (the portable code then runs).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn det_lanes(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    x: [f64; 4],
+    y: [f64; 4],
+    side: [f64; 4],
+) -> Option<[f64; 4]> {
+    let fits = data.len() < i32::MAX as usize
+        && width >= 1
+        && height >= 1
+        && data.len() == (width + 1) * (height + 1);
+    if !(fits && avx2()) {
+        return None;
+    }
+    // SAFETY: AVX2 was detected at run time (`avx2()`).
+    Some(unsafe { det_lanes_avx2(data, width, height, x, y, side) })
+}
+
+/// Off x86-64: never.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn det_lanes(
+    _: &[u32],
+    _: usize,
+    _: usize,
+    _: [f64; 4],
+    _: [f64; 4],
+    _: [f64; 4],
+) -> Option<[f64; 4]> {
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn det_lanes_avx2(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    x: [f64; 4],
+    y: [f64; 4],
+    side: [f64; 4],
+) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let stride = width + 1;
+    let top = data.as_ptr().cast::<i64>();
+    let bottom = data[stride..].as_ptr().cast::<i64>();
+    let set = _mm256_set1_pd;
+    let zero = _mm256_setzero_pd();
+    let one = set(1.0);
+    let loadu = |v: &[f64; 4]| {
+        // SAFETY: `v` holds four f64 (unaligned load).
+        unsafe { _mm256_loadu_pd(v.as_ptr()) }
+    };
+    let (x, y, side) = (loadu(&x), loadu(&y), loadu(&side));
+    // `hessian::filter_offsets`.
+    let l = _mm256_div_pd(side, set(3.0));
+    let (half, mid, long) =
+        (_mm256_div_pd(side, set(2.0)), _mm256_div_pd(l, set(2.0)), _mm256_sub_pd(l, set(0.5)));
+    let neg = |v: __m256d| _mm256_xor_pd(v, set(-0.0));
+    let offsets = [
+        neg(half),
+        neg(mid),
+        neg(long),
+        _mm256_sub_pd(set(-0.5), l),
+        set(-0.5),
+        set(0.5),
+        _mm256_add_pd(set(0.5), l),
+        long,
+        mid,
+        half,
+    ];
+    let stride_v = _mm256_set1_epi64x(stride as i64);
+    let mut xs = [(_mm256_setzero_si256(), zero); 10];
+    let mut ys = xs;
+    for ((xn, yn), &o) in xs.iter_mut().zip(ys.iter_mut()).zip(&offsets) {
+        *xn = axis_pd(_mm256_add_pd(x, o), width);
+        let (j, f) = axis_pd(_mm256_add_pd(y, o), height);
+        // Row nodes as table offsets (index * stride, exact in 64 bits).
+        *yn = (_mm256_mul_epu32(j, stride_v), f);
+    }
+    let ptrs = [top, bottom];
+    let at = |x: (__m256i, __m256d), y: (__m256i, __m256d)| at_node_pd(ptrs, x, y);
+    // `IntegralImage::box_at_nodes` between nodes (x0, y0) and (x1, y1).
+    let b = |x0: usize, y0: usize, x1: usize, y1: usize| -> __m256d {
+        let (a, bb, c, d) =
+            (at(xs[x1], ys[y1]), at(xs[x0], ys[y1]), at(xs[x1], ys[y0]), at(xs[x0], ys[y0]));
+        let base = _mm_add_epi32(_mm_sub_epi32(_mm_sub_epi32(a.0, bb.0), c.0), d.0);
+        _mm256_add_pd(
+            from_u32_pd(base),
+            _mm256_sub_pd(_mm256_sub_pd(a.1, bb.1), _mm256_sub_pd(c.1, d.1)),
+        )
+    };
+    // `hessian::det_from_nodes`.
+    let three = set(3.0);
+    let dxx = _mm256_sub_pd(b(0, 2, 9, 7), _mm256_mul_pd(three, b(1, 2, 8, 7)));
+    let dyy = _mm256_sub_pd(b(2, 0, 7, 9), _mm256_mul_pd(three, b(2, 1, 7, 8)));
+    let dxy = _mm256_add_pd(
+        _mm256_sub_pd(_mm256_sub_pd(b(3, 3, 4, 4), b(5, 3, 6, 4)), b(3, 5, 4, 6)),
+        b(5, 5, 6, 6),
+    );
+    let norm = _mm256_div_pd(one, _mm256_mul_pd(_mm256_mul_pd(set(255.0), side), side));
+    let w = set(f64::from(super::HESSIAN_DXY_WEIGHT));
+    let wxy = _mm256_mul_pd(_mm256_mul_pd(w, dxy), norm);
+    let det = _mm256_sub_pd(
+        _mm256_mul_pd(_mm256_mul_pd(dxx, norm), _mm256_mul_pd(dyy, norm)),
+        _mm256_mul_pd(wxy, wxy),
+    );
+    let mut out = [0.0f64; 4];
+    // SAFETY: `out` holds four f64 (unaligned store).
+    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), det) };
+    out
+}
+
+/// `IntegralImage::axis_batch` lane by lane: (node index as i64, fraction).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn axis_pd(
+    e: std::arch::x86_64::__m256d,
+    n: usize,
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m256d) {
+    use std::arch::x86_64::*;
+    const MAGIC: f64 = 4_503_599_627_370_496.0;
+    let set = _mm256_set1_pd;
+    let (zero, magic) = (_mm256_setzero_pd(), set(MAGIC));
+    let (nf, last) = (set(n as f64), set(n.saturating_sub(1) as f64));
+    let u = _mm256_add_pd(e, set(0.5));
+    let u = _mm256_blendv_pd(zero, u, _mm256_cmp_pd::<_CMP_GT_OQ>(u, zero));
+    let u = _mm256_blendv_pd(nf, u, _mm256_cmp_pd::<_CMP_LT_OQ>(u, nf));
+    let r = _mm256_sub_pd(_mm256_add_pd(u, magic), magic);
+    // One less where that rounded up.
+    let r = _mm256_sub_pd(r, _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(r, u), set(1.0)));
+    let fl = _mm256_blendv_pd(last, r, _mm256_cmp_pd::<_CMP_LT_OQ>(r, last));
+    let bits = _mm256_castpd_si256(_mm256_add_pd(fl, magic));
+    let i = _mm256_sub_epi64(bits, _mm256_set1_epi64x(0x4330_0000_0000_0000));
+    (i, _mm256_sub_pd(u, fl))
+}
+
+/// u32 -> f64 lane by lane, exactly (`f64::from(u32)`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn from_u32_pd(v: std::arch::x86_64::__m128i) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let biased = _mm256_cvtepi32_pd(_mm_xor_si128(v, _mm_set1_epi32(i32::MIN)));
+    _mm256_add_pd(biased, _mm256_set1_pd(2_147_483_648.0))
+}
+
+/// `IntegralImage::at_node` on four lanes: `ptrs` are the table from its entries 0 and
+/// stride (read in pairs of entries); `x` = (column node, fraction), `y` = (row node * stride, fraction),
+/// both from [`axis_pd`] (clamped to the image).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn at_node_pd(
+    ptrs: [*const i64; 2],
+    (i, fu): (std::arch::x86_64::__m256i, std::arch::x86_64::__m256d),
+    (j, fv): (std::arch::x86_64::__m256i, std::arch::x86_64::__m256d),
+) -> (std::arch::x86_64::__m128i, std::arch::x86_64::__m256d) {
+    use std::arch::x86_64::*;
+    let k = _mm256_add_epi64(j, i);
+    // SAFETY: the only caller (`det_lanes_avx2`) passes `ptrs` = the table and the table
+    // from entry `stride` on, and node indices clamped to `0..=width - 1` and
+    // `0..=height - 1` (`axis_pd`), so `k + stride + 1 <= (height + 1) * stride - 1 <
+    // data.len()`: every 8-byte element (entries k, k + 1 of either) lies inside the table.
+    let (top, bottom) = unsafe {
+        (_mm256_i64gather_epi64::<4>(ptrs[0], k), _mm256_i64gather_epi64::<4>(ptrs[1], k))
+    };
+    // [k, k + 1] pairs -> the four k entries, then the four k + 1 entries.
+    let split = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+    let (top, bottom) =
+        (_mm256_permutevar8x32_epi32(top, split), _mm256_permutevar8x32_epi32(bottom, split));
+    let (a, b) = (_mm256_castsi256_si128(top), _mm256_extracti128_si256::<1>(top));
+    let (c, e) = (_mm256_castsi256_si128(bottom), _mm256_extracti128_si256::<1>(bottom));
+    let ba = _mm_sub_epi32(b, a);
+    let db = from_u32_pd(ba);
+    let dc = from_u32_pd(_mm_sub_epi32(c, a));
+    let de = _mm256_cvtepi32_pd(_mm_sub_epi32(_mm_sub_epi32(e, c), ba));
+    let f = _mm256_add_pd(
+        _mm256_add_pd(_mm256_mul_pd(fu, db), _mm256_mul_pd(fv, dc)),
+        _mm256_mul_pd(_mm256_mul_pd(fu, fv), de),
+    );
+    (a, f)
+}
+
+/// The scan of one row of the non-maximum suppression (`hessian::Neighbourhood`): appends
+/// to `out`, in increasing order, every `i` in `lo..=hi` whose centre
+/// `rows[1][1][i * ratio[1]]` exceeds `threshold` and each of its 26 neighbours
+/// (`rows[layer][row][(i + d) * ratio[layer]]`, d = -1, 0, 1; "exceeds" as `!(n >= v)`, so a
+/// NaN neighbour does not reject). `false` (and `out` untouched) without AVX2 or for a ratio
+/// other than 1 or 2.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn row_maxima(
+    rows: &[[&[f32]; 3]; 3],
+    ratio: [usize; 3],
+    lo: usize,
+    hi: usize,
+    threshold: f32,
+    out: &mut Vec<usize>,
+) -> bool {
+    if !avx2() || lo == 0 || !ratio.iter().all(|&q| q == 1 || q == 2) {
+        return false;
+    }
+    // SAFETY: AVX2 was detected at run time (`avx2()`).
+    unsafe { row_maxima_avx2(rows, ratio, lo, hi, threshold, out) };
+    true
+}
+
+/// Off x86-64: never.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn row_maxima(
+    _: &[[&[f32]; 3]; 3],
+    _: [usize; 3],
+    _: usize,
+    _: usize,
+    _: f32,
+    _: &mut Vec<usize>,
+) -> bool {
+    false
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn row_maxima_avx2(
+    rows: &[[&[f32]; 3]; 3],
+    ratio: [usize; 3],
+    lo: usize,
+    hi: usize,
+    threshold: f32,
+    out: &mut Vec<usize>,
+) {
+    // The ratios (each 1 or 2, checked by `row_maxima`) as constants.
+    match ratio {
+        [1, 1, 1] => row_maxima_q::<1, 1, 1>(rows, lo, hi, threshold, out),
+        [2, 2, 1] => row_maxima_q::<2, 2, 1>(rows, lo, hi, threshold, out),
+        [2, 1, 1] => row_maxima_q::<2, 1, 1>(rows, lo, hi, threshold, out),
+        [1, 1, 2] => row_maxima_q::<1, 1, 2>(rows, lo, hi, threshold, out),
+        [1, 2, 1] => row_maxima_q::<1, 2, 1>(rows, lo, hi, threshold, out),
+        [1, 2, 2] => row_maxima_q::<1, 2, 2>(rows, lo, hi, threshold, out),
+        [2, 1, 2] => row_maxima_q::<2, 1, 2>(rows, lo, hi, threshold, out),
+        _ => row_maxima_q::<2, 2, 2>(rows, lo, hi, threshold, out),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn row_maxima_q<const Q0: usize, const Q1: usize, const Q2: usize>(
+    rows: &[[&[f32]; 3]; 3],
+    lo: usize,
+    hi: usize,
+    threshold: f32,
+    out: &mut Vec<usize>,
+) {
+    let ratio = [Q0, Q1, Q2];
+    use std::arch::x86_64::*;
+    // The 26 neighbours: offsets -1, 0, +1 in each of the nine rows, less the centre.
+    let is_neighbour = |l: usize, r: usize, d: usize| !(l == 1 && r == 1 && d == 1);
+    let scalar = |i: usize| {
+        let v = rows[1][1][i * ratio[1]];
+        v > threshold
+            && !(0..27).any(|k| {
+                let (l, r, d) = (k / 9, k / 3 % 3, k % 3);
+                is_neighbour(l, r, d) && rows[l][r][(i + d - 1) * ratio[l]] >= v
+            })
+    };
+    // Vectors of eight centres while every neighbour load stays inside its row slice.
+    // (i + 9) q <= len for every row of every layer.
+    let limit =
+        (0..3).flat_map(|l| rows[l].iter().map(move |r| r.len() / ratio[l])).min().unwrap_or(0);
+    let fits = |i: usize| i + 9 <= limit;
+    // Eight entries `(at + k) * q`, k = 0..8, of `r` (q = 1 or 2).
+    let load = |r: &[f32], at: usize, q: usize| -> __m256 {
+        if q == 1 {
+            let s = &r[at..at + 8];
+            // SAFETY: `s` holds eight f32 (unaligned load).
+            unsafe { _mm256_loadu_ps(s.as_ptr()) }
+        } else {
+            let s = &r[2 * at..2 * at + 16];
+            // SAFETY: `s` holds sixteen f32 (two unaligned loads).
+            let (a, b) = unsafe { (_mm256_loadu_ps(s.as_ptr()), _mm256_loadu_ps(s[8..].as_ptr())) };
+            // Even entries per 128-bit half, then the halves in order.
+            let even = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
+            _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(even)))
+        }
+    };
+    let thr = _mm256_set1_ps(threshold);
+    let mut i = lo;
+    while i + 7 <= hi && fits(i) {
+        let v = load(rows[1][1], i, ratio[1]);
+        let mut keep = _mm256_cmp_ps::<_CMP_GT_OQ>(v, thr);
+        // !(n >= v), true when unordered: the neighbour `d - 1` along row `r` of layer `l`.
+        let below = |l: usize, r: usize, d: usize| {
+            _mm256_cmp_ps::<_CMP_NGE_UQ>(load(rows[l][r], i + d - 1, ratio[l]), v)
+        };
+        // The own layer first (where most centres fail): the rest only when one survives.
+        for (r, d) in [(1, 0), (1, 2), (0, 0), (0, 1), (0, 2), (2, 0), (2, 1), (2, 2)] {
+            keep = _mm256_and_ps(keep, below(1, r, d));
+        }
+        if _mm256_movemask_ps(keep) != 0 {
+            for l in [0, 2] {
+                for r in 0..3 {
+                    for d in 0..3 {
+                        keep = _mm256_and_ps(keep, below(l, r, d));
+                    }
+                }
+            }
+        }
+        let mut bits = _mm256_movemask_ps(keep) as u32;
+        while bits != 0 {
+            out.push(i + bits.trailing_zeros() as usize);
+            bits &= bits - 1;
+        }
+        i += 8;
+    }
+    for i in i..=hi {
+        if scalar(i) {
+            out.push(i);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vector_row_maxima_equal_the_scalar_scan() {
+        // Coarse values (many ties), some NaN, every supported ratio mix.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for ratio in [[1, 1, 1], [2, 2, 1], [2, 1, 1], [1, 2, 2], [2, 2, 2]] {
+            for _ in 0..50 {
+                let len = 200;
+                let data: Vec<Vec<f32>> = (0..9)
+                    .map(|_| {
+                        (0..len)
+                            .map(|_| match next() % 16 {
+                                0 => f32::NAN,
+                                k => (k % 6) as f32 * 0.1,
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let rows: [[&[f32]; 3]; 3] =
+                    std::array::from_fn(|l| std::array::from_fn(|r| &data[3 * l + r][..]));
+                let (lo, hi, thr) = (1, 60 + (next() % 30) as usize, 0.05);
+                let want: Vec<usize> = (lo..=hi)
+                    .filter(|&i| {
+                        let v = rows[1][1][i * ratio[1]];
+                        v > thr
+                            && !(0..27).any(|k| {
+                                let (l, r, d) = (k / 9, k / 3 % 3, k % 3);
+                                (l, r, d) != (1, 1, 1) && rows[l][r][(i + d - 1) * ratio[l]] >= v
+                            })
+                    })
+                    .collect();
+                let mut got = Vec::new();
+                if row_maxima(&rows, ratio, lo, hi, thr, &mut got) {
+                    assert_eq!(got, want, "{ratio:?}");
+                }
+            }
+        }
+    }
+}
+
+/// The orientation's gradient sum (`descriptor::SurfDescriptor::orientation_with`,
+/// `GradientSum`) with the lattice nodes read by AVX2 gathers: 17 x 17 nodes at columns
+/// `cols` and rows `rows` (`(index, fraction)`, clamped to the image), each row's nodes less
+/// its first one, weighted by `mask[row][col]` and summed in lattice order into `(sx, sy)`.
+/// `None` without AVX2 or for a table too large for 32-bit indices.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn gradient_sum(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    cols: &[(usize, f32); 17],
+    rows: &[(usize, f32); 17],
+    mask: &[[[f64; 2]; 17]; 17],
+) -> Option<(f64, f64)> {
+    let fits = data.len() < i32::MAX as usize
+        && width >= 1
+        && height >= 1
+        && data.len() == (width + 1) * (height + 1)
+        && cols.iter().all(|&(i, _)| i < width)
+        && rows.iter().all(|&(j, _)| j < height);
+    if !(fits && avx2()) {
+        return None;
+    }
+    // SAFETY: AVX2 was detected at run time (`avx2()`).
+    Some(unsafe { gradient_sum_avx2(data, width, cols, rows, mask) })
+}
+
+/// Off x86-64: never.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn gradient_sum(
+    _: &[u32],
+    _: usize,
+    _: usize,
+    _: &[(usize, f32); 17],
+    _: &[(usize, f32); 17],
+    _: &[[[f64; 2]; 17]; 17],
+) -> Option<(f64, f64)> {
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gradient_sum_avx2(
+    data: &[u32],
+    width: usize,
+    cols: &[(usize, f32); 17],
+    rows: &[(usize, f32); 17],
+    mask: &[[[f64; 2]; 17]; 17],
+) -> (f64, f64) {
+    use std::arch::x86_64::*;
+    let stride = width + 1;
+    let top = data.as_ptr().cast::<i64>();
+    let bottom = data[stride..].as_ptr().cast::<i64>();
+    // Nodes 0..16 in two vectors of eight; node 16 in scalar code (same expressions).
+    let ci: [i32; 16] = std::array::from_fn(|k| cols[k].0 as i32);
+    let cf: [f32; 16] = std::array::from_fn(|k| cols[k].1);
+    let load_i = |k: usize| {
+        // SAFETY: eight i32 (unaligned load).
+        unsafe { _mm256_loadu_si256(ci[8 * k..8 * k + 8].as_ptr().cast()) }
+    };
+    let load_f = |k: usize| {
+        // SAFETY: eight f32 (unaligned load).
+        unsafe { _mm256_loadu_ps(cf[8 * k..8 * k + 8].as_ptr()) }
+    };
+    let (ci, cf) = ([load_i(0), load_i(1)], [load_f(0), load_f(1)]);
+    let two31 = _mm256_set1_pd(2_147_483_648.0);
+    let sign = _mm_set1_epi32(i32::MIN);
+    let (mut sx, mut sy) = (0.0f64, 0.0f64);
+    for (&(iv, fv), mask) in rows.iter().zip(mask) {
+        let row = (iv * stride) as i32;
+        let fv_v = _mm256_set1_ps(fv);
+        let mut v = [0.0f64; 17];
+        // The last node, as `Corner::from_cell`.
+        let (iu, fu) = cols[16];
+        let k = iv * stride + iu;
+        let cell = &data[k..k + stride + 2];
+        let (a, b, c, e) = (cell[0], cell[1], cell[stride], cell[stride + 1]);
+        let db = b.wrapping_sub(a) as i32 as f32;
+        let dc = c.wrapping_sub(a) as i32 as f32;
+        let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;
+        let last = (a, fu * db + fv * dc + fu * fv * de);
+        let mut base0 = 0u32;
+        for h in 0..2 {
+            let k = _mm256_add_epi32(ci[h], _mm256_set1_epi32(row));
+            let k = _mm256_permute4x64_epi64::<0b11_01_10_00>(k);
+            let (lo, hi) = (_mm256_castsi256_si128(k), _mm256_extracti128_si256::<1>(k));
+            // SAFETY: `k = iv * stride + iu` with `iu < width`, `iv < height` (checked by
+            // `gradient_sum`), so `k + stride + 1 < (height + 1) * stride = data.len()`: each
+            // 8-byte element (entries k, k + 1 of `data` or of `data[stride..]`) is inside.
+            let (t0, t1, b0, b1) = unsafe {
+                (
+                    _mm256_i32gather_epi64::<4>(top, lo),
+                    _mm256_i32gather_epi64::<4>(top, hi),
+                    _mm256_i32gather_epi64::<4>(bottom, lo),
+                    _mm256_i32gather_epi64::<4>(bottom, hi),
+                )
+            };
+            let even = |x: __m256i, y: __m256i| {
+                _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
+                    _mm256_castsi256_ps(x),
+                    _mm256_castsi256_ps(y),
+                ))
+            };
+            let odd = |x: __m256i, y: __m256i| {
+                _mm256_castps_si256(_mm256_shuffle_ps::<0b11_01_11_01>(
+                    _mm256_castsi256_ps(x),
+                    _mm256_castsi256_ps(y),
+                ))
+            };
+            let (a, b, c, e) = (even(t0, t1), odd(t0, t1), even(b0, b1), odd(b0, b1));
+            let ba = _mm256_sub_epi32(b, a);
+            let db = _mm256_cvtepi32_ps(ba);
+            let dc = _mm256_cvtepi32_ps(_mm256_sub_epi32(c, a));
+            let de = _mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_sub_epi32(e, c), ba));
+            let fu = cf[h];
+            let frac = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(fu, db), _mm256_mul_ps(fv_v, dc)),
+                _mm256_mul_ps(_mm256_mul_ps(fu, fv_v), de),
+            );
+            if h == 0 {
+                base0 = _mm256_extract_epi32::<0>(a) as u32;
+            }
+            // f64::from(base - base0) + f64::from(frac), four lanes at a time.
+            let d = _mm256_sub_epi32(a, _mm256_set1_epi32(base0 as i32));
+            let from_u32 =
+                |x: __m128i| _mm256_add_pd(_mm256_cvtepi32_pd(_mm_xor_si128(x, sign)), two31);
+            let lo_v = _mm256_add_pd(
+                from_u32(_mm256_castsi256_si128(d)),
+                _mm256_cvtps_pd(_mm256_castps256_ps128(frac)),
+            );
+            let hi_v = _mm256_add_pd(
+                from_u32(_mm256_extracti128_si256::<1>(d)),
+                _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(frac)),
+            );
+            let dst = &mut v[8 * h..8 * h + 8];
+            // SAFETY: `dst` holds eight f64 (two unaligned stores of four).
+            unsafe {
+                _mm256_storeu_pd(dst.as_mut_ptr(), lo_v);
+                _mm256_storeu_pd(dst[4..].as_mut_ptr(), hi_v);
+            }
+        }
+        v[16] = f64::from(last.0.wrapping_sub(base0)) + f64::from(last.1);
+        for (m, &x) in mask.iter().zip(&v) {
+            sx += m[0] * x;
+            sy += m[1] * x;
+        }
+    }
+    (sx, sy)
+}
+
+/// `true` when the AVX-512F kernels may run (detected once, as [`avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn avx512() -> bool {
+    use std::sync::OnceLock;
+    static USE: OnceLock<bool> = OnceLock::new();
+    *USE.get_or_init(|| avx2() && is_x86_feature_detected!("avx512f"))
+}
+
+/// [`det_lanes`] on eight points with AVX-512F; `None` without it (or for a table too large
+/// for the gathers' indices).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn det_lanes8(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    x: [f64; 8],
+    y: [f64; 8],
+    side: [f64; 8],
+) -> Option<[f64; 8]> {
+    let fits = data.len() < i32::MAX as usize
+        && width >= 1
+        && height >= 1
+        && data.len() == (width + 1) * (height + 1);
+    if !(fits && avx512()) {
+        return None;
+    }
+    // SAFETY: AVX-512F was detected at run time (`avx512()`).
+    Some(unsafe { det_lanes8_avx512(data, width, height, x, y, side) })
+}
+
+/// Off x86-64: never.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn det_lanes8(
+    _: &[u32],
+    _: usize,
+    _: usize,
+    _: [f64; 8],
+    _: [f64; 8],
+    _: [f64; 8],
+) -> Option<[f64; 8]> {
+    None
+}
+
+/// `IntegralImage::axis_batch` on eight lanes: (node index as i64, fraction).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn axis_pd8(
+    e: std::arch::x86_64::__m512d,
+    n: usize,
+) -> (std::arch::x86_64::__m512i, std::arch::x86_64::__m512d) {
+    use std::arch::x86_64::*;
+    const MAGIC: f64 = 4_503_599_627_370_496.0;
+    let set = _mm512_set1_pd;
+    let (zero, magic) = (_mm512_setzero_pd(), set(MAGIC));
+    let (nf, last) = (set(n as f64), set(n.saturating_sub(1) as f64));
+    let u = _mm512_add_pd(e, set(0.5));
+    let u = _mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(u, zero), zero, u);
+    let u = _mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(u, nf), nf, u);
+    let r = _mm512_sub_pd(_mm512_add_pd(u, magic), magic);
+    // One less where that rounded up (r - 1 there, r - 0 = r elsewhere).
+    let up = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r, u);
+    let r = _mm512_sub_pd(r, _mm512_mask_blend_pd(up, zero, set(1.0)));
+    let fl = _mm512_mask_blend_pd(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(r, last), last, r);
+    let bits = _mm512_castpd_si512(_mm512_add_pd(fl, magic));
+    let i = _mm512_sub_epi64(bits, _mm512_set1_epi64(0x4330_0000_0000_0000));
+    (i, _mm512_sub_pd(u, fl))
+}
+
+/// `IntegralImage::at_node` on eight lanes (as [`at_node_pd`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn at_node_pd8(
+    ptrs: [*const i64; 2],
+    (i, fu): (std::arch::x86_64::__m512i, std::arch::x86_64::__m512d),
+    (j, fv): (std::arch::x86_64::__m512i, std::arch::x86_64::__m512d),
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m512d) {
+    use std::arch::x86_64::*;
+    let k = _mm512_add_epi64(j, i);
+    // SAFETY: the only caller (`det_lanes8_avx512`) passes `ptrs` = the table and the table
+    // from entry `stride` on, and node indices clamped to `0..=width - 1` and
+    // `0..=height - 1` (`axis_pd8`), so `k + stride + 1 <= (height + 1) * stride - 1 <
+    // data.len()`: every 8-byte element (entries k, k + 1 of either) lies inside the table.
+    let (top, bottom) = unsafe {
+        (_mm512_i64gather_epi64::<4>(k, ptrs[0]), _mm512_i64gather_epi64::<4>(k, ptrs[1]))
+    };
+    // [k, k + 1] pairs: the low and high halves of each 64-bit lane.
+    let (a, b) = (_mm512_cvtepi64_epi32(top), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(top)));
+    let (c, e) =
+        (_mm512_cvtepi64_epi32(bottom), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(bottom)));
+    let ba = _mm256_sub_epi32(b, a);
+    let db = _mm512_cvtepu32_pd(ba);
+    let dc = _mm512_cvtepu32_pd(_mm256_sub_epi32(c, a));
+    let de = _mm512_cvtepi32_pd(_mm256_sub_epi32(_mm256_sub_epi32(e, c), ba));
+    let f = _mm512_add_pd(
+        _mm512_add_pd(_mm512_mul_pd(fu, db), _mm512_mul_pd(fv, dc)),
+        _mm512_mul_pd(_mm512_mul_pd(fu, fv), de),
+    );
+    (a, f)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn det_lanes8_avx512(
+    data: &[u32],
+    width: usize,
+    height: usize,
+    x: [f64; 8],
+    y: [f64; 8],
+    side: [f64; 8],
+) -> [f64; 8] {
+    use std::arch::x86_64::*;
+    let stride = width + 1;
+    let top = data.as_ptr().cast::<i64>();
+    let bottom = data[stride..].as_ptr().cast::<i64>();
+    let set = _mm512_set1_pd;
+    let zero = _mm512_setzero_pd();
+    let one = set(1.0);
+    let loadu = |v: &[f64; 8]| {
+        // SAFETY: `v` holds eight f64 (unaligned load).
+        unsafe { _mm512_loadu_pd(v.as_ptr()) }
+    };
+    let (x, y, side) = (loadu(&x), loadu(&y), loadu(&side));
+    // `hessian::filter_offsets`.
+    let l = _mm512_div_pd(side, set(3.0));
+    let (half, mid, long) =
+        (_mm512_div_pd(side, set(2.0)), _mm512_div_pd(l, set(2.0)), _mm512_sub_pd(l, set(0.5)));
+    let sign = _mm512_set1_epi64(i64::MIN);
+    let neg = |v: __m512d| _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(v), sign));
+    let offsets = [
+        neg(half),
+        neg(mid),
+        neg(long),
+        _mm512_sub_pd(set(-0.5), l),
+        set(-0.5),
+        set(0.5),
+        _mm512_add_pd(set(0.5), l),
+        long,
+        mid,
+        half,
+    ];
+    let stride_v = _mm512_set1_epi64(stride as i64);
+    let mut xs = [(_mm512_setzero_si512(), zero); 10];
+    let mut ys = xs;
+    for ((xn, yn), &o) in xs.iter_mut().zip(ys.iter_mut()).zip(&offsets) {
+        *xn = axis_pd8(_mm512_add_pd(x, o), width);
+        let (j, f) = axis_pd8(_mm512_add_pd(y, o), height);
+        // Row nodes as table offsets (index * stride, exact in 64 bits).
+        *yn = (_mm512_mul_epu32(j, stride_v), f);
+    }
+    let ptrs = [top, bottom];
+    let at = |x: (__m512i, __m512d), y: (__m512i, __m512d)| at_node_pd8(ptrs, x, y);
+    // `IntegralImage::box_at_nodes` between nodes (x0, y0) and (x1, y1).
+    let b = |x0: usize, y0: usize, x1: usize, y1: usize| -> __m512d {
+        let (a, bb, c, d) =
+            (at(xs[x1], ys[y1]), at(xs[x0], ys[y1]), at(xs[x1], ys[y0]), at(xs[x0], ys[y0]));
+        let base = _mm256_add_epi32(_mm256_sub_epi32(_mm256_sub_epi32(a.0, bb.0), c.0), d.0);
+        _mm512_add_pd(
+            _mm512_cvtepu32_pd(base),
+            _mm512_sub_pd(_mm512_sub_pd(a.1, bb.1), _mm512_sub_pd(c.1, d.1)),
+        )
+    };
+    // `hessian::det_from_nodes`.
+    let three = set(3.0);
+    let dxx = _mm512_sub_pd(b(0, 2, 9, 7), _mm512_mul_pd(three, b(1, 2, 8, 7)));
+    let dyy = _mm512_sub_pd(b(2, 0, 7, 9), _mm512_mul_pd(three, b(2, 1, 7, 8)));
+    let dxy = _mm512_add_pd(
+        _mm512_sub_pd(_mm512_sub_pd(b(3, 3, 4, 4), b(5, 3, 6, 4)), b(3, 5, 4, 6)),
+        b(5, 5, 6, 6),
+    );
+    let norm = _mm512_div_pd(one, _mm512_mul_pd(_mm512_mul_pd(set(255.0), side), side));
+    let w = set(f64::from(super::HESSIAN_DXY_WEIGHT));
+    let wxy = _mm512_mul_pd(_mm512_mul_pd(w, dxy), norm);
+    let det = _mm512_sub_pd(
+        _mm512_mul_pd(_mm512_mul_pd(dxx, norm), _mm512_mul_pd(dyy, norm)),
+        _mm512_mul_pd(wxy, wxy),
+    );
+    let mut out = [0.0f64; 8];
+    // SAFETY: `out` holds eight f64 (unaligned store).
+    unsafe { _mm512_storeu_pd(out.as_mut_ptr(), det) };
+    out
+}
