@@ -223,7 +223,7 @@ pub struct Ekf {
     frame: u64,
     rejected_total: u64,
     /// Reused across updates (sized on demand, never read before written): the local rows of
-    /// W and the coefficients of the sequential pass, and the W factors of a frame (row-major
+    /// W and the coefficients of the sequential pass, and the W factors of a frame (column-major
     /// n × 2m).
     scratch: Scratch,
 }
@@ -251,7 +251,7 @@ struct Scratch {
     y: Vec<f64>,
     wr: Vec<f64>,
     c: Vec<f64>,
-    w_rows: Vec<f64>,
+    w_cols: Vec<f64>,
 }
 
 impl Ekf {
@@ -457,7 +457,7 @@ impl Ekf {
         let checked = check_measurement(measurement)?;
         let slot =
             *self.slot_of.get(&checked.id).ok_or(EkfError::UnknownLandmark { id: checked.id })?;
-        let results = self.update_sequential(&[(slot, checked)], 1.0)?;
+        let results = self.update_sequential(&[(slot, checked)], 1.0, None)?;
         self.last_seen[slot] = self.frame;
         // One result per known measurement: exactly one here.
         let (nis, accepted) = results[0];
@@ -483,6 +483,20 @@ impl Ekf {
         measurements: &[Measurement],
         gain_scale: f64,
     ) -> Result<FrameReport, EkfError> {
+        self.update_frame_pruning(measurements, gain_scale, None).map(|(report, _)| report)
+    }
+
+    /// [`Ekf::update_frame_with_gain_scale`], and with `remove` (a flag per landmark slot, none
+    /// of them measured in this frame) the flagged landmarks' entries are dropped from the mean
+    /// and the covariance once the measurements have passed the checks and the gate, before the
+    /// O(n²) passes (see [`Ekf::step`]). Returns whether they were dropped; the slots (ids,
+    /// `last_seen`) are left to [`Ekf::compact_slots`] either way.
+    fn update_frame_pruning(
+        &mut self,
+        measurements: &[Measurement],
+        gain_scale: f64,
+        remove: Option<&[bool]>,
+    ) -> Result<(FrameReport, bool), EkfError> {
         if !gain_scale.is_finite() {
             return Err(EkfError::InvalidGainScale(gain_scale));
         }
@@ -493,7 +507,9 @@ impl Ekf {
             .filter_map(|m| self.slot_of.get(&m.id).map(|&slot| (slot, *m)))
             .collect();
         // One (nis, accepted) per known measurement, in the order of `known`.
-        let results = self.update_sequential(&known, gain_scale)?;
+        let n_before = self.mean.len();
+        let results = self.update_sequential(&known, gain_scale, remove)?;
+        let compacted = self.mean.len() != n_before;
         // Commit: nothing below can fail.
         self.frame = frame;
         let mut report = FrameReport {
@@ -532,7 +548,7 @@ impl Ekf {
             report.outcomes.push(outcome);
         }
         self.rejected_total += report.rejected as u64;
-        Ok(report)
+        Ok((report, compacted))
     }
 
     /// Adds a landmark from its first measurement: `l = world_from_rover * z`, with
@@ -666,14 +682,54 @@ impl Ekf {
         if !remove.iter().any(|&r| r) {
             return Vec::new();
         }
+        self.compact_entries(&keep_entries(&remove));
+        self.compact_slots(&remove)
+    }
+
+    /// The prune policy's `max_unseen_frames` part for the frame being stepped, before its
+    /// update: a flag per landmark slot, never set for a landmark measured in the frame
+    /// (`checked`; those are seen now). `None` when it removes nothing, or when the policy has
+    /// a `max_landmarks` part (that one is applied after the augment, by [`Ekf::prune`]).
+    fn unseen_before_update(&self, checked: &[CheckedMeasurement]) -> Option<Vec<bool>> {
+        let policy = self.config.prune;
+        let max_unseen = policy.max_unseen_frames?;
+        if policy.max_landmarks.is_some() {
+            return None;
+        }
+        let frame = self.frame + 1;
+        let mut remove: Vec<bool> =
+            self.last_seen.iter().map(|&seen| frame.saturating_sub(seen) >= max_unseen).collect();
+        for m in checked {
+            if let Some(&slot) = self.slot_of.get(&m.id) {
+                remove[slot] = false;
+            }
+        }
+        remove.iter().any(|&r| r).then_some(remove)
+    }
+
+    /// Drops the landmark slots flagged in `remove` from the ids, `last_seen` and the id map
+    /// (the mean and covariance are compacted by [`Ekf::compact_entries`]); returns the removed
+    /// ids in state order.
+    fn compact_slots(&mut self, remove: &[bool]) -> Vec<u64> {
         let removed: Vec<u64> =
-            self.ids.iter().zip(&remove).filter(|&(_, &r)| r).map(|(&id, _)| id).collect();
-        let keep_entries: Vec<usize> = (0..POSE_DIM)
-            .chain((0..self.ids.len()).filter(|&s| !remove[s]).flat_map(|s| {
-                let a = POSE_DIM + LANDMARK_DIM * s;
-                a..a + LANDMARK_DIM
-            }))
-            .collect();
+            self.ids.iter().zip(remove).filter(|&(_, &r)| r).map(|(&id, _)| id).collect();
+        let mut slot = 0;
+        self.ids.retain(|_| {
+            slot += 1;
+            !remove[slot - 1]
+        });
+        let mut slot = 0;
+        self.last_seen.retain(|_| {
+            slot += 1;
+            !remove[slot - 1]
+        });
+        self.slot_of = self.ids.iter().enumerate().map(|(s, &id)| (id, s)).collect();
+        removed
+    }
+
+    /// Keeps the state entries `keep_entries` (increasing) of the mean and the covariance, in
+    /// place.
+    fn compact_entries(&mut self, keep_entries: &[usize]) {
         // In-place forward compaction, column by column, each column as runs of consecutive
         // kept rows: every source (old index) is at or after its destination in column-major
         // order, and later sources lie after earlier destinations, so `copy_within` (a memmove)
@@ -699,19 +755,6 @@ impl Ekf {
             self.mean[new_i] = self.mean[old_i];
         }
         self.mean.truncate(keep_entries.len());
-        let mut slot = 0;
-        let keep_slot: Vec<bool> = remove.iter().map(|r| !r).collect();
-        self.ids.retain(|_| {
-            slot += 1;
-            keep_slot[slot - 1]
-        });
-        let mut slot = 0;
-        self.last_seen.retain(|_| {
-            slot += 1;
-            keep_slot[slot - 1]
-        });
-        self.slot_of = self.ids.iter().enumerate().map(|(s, &id)| (id, s)).collect();
-        removed
     }
 
     /// One whole frame: predict with `odometry`, update with the measurements of known
@@ -745,8 +788,15 @@ impl Ekf {
             .iter()
             .filter(|m| !self.slot_of.contains_key(&m.id))
             .try_for_each(|m| self.augment_prepare(m).map(drop));
-        let mut report = match new_ok.and_then(|()| self.update_frame(measurements)) {
-            Ok(report) => report,
+        // The landmarks this frame's prune will remove are not measured in it, so dropping them
+        // before the update gives the same remaining posterior (the marginal of a Gaussian
+        // does not depend on when its other entries are dropped) and saves their share of the
+        // O(n²) passes. The update drops them only after every fallible step has passed.
+        let unseen = self.unseen_before_update(&checked);
+        let updated =
+            new_ok.and_then(|()| self.update_frame_pruning(measurements, 1.0, unseen.as_deref()));
+        let (mut report, compacted) = match updated {
+            Ok(updated) => updated,
             Err(error) => {
                 self.mean[..POSE_DIM].copy_from_slice(&saved_pose);
                 for j in 0..n {
@@ -759,12 +809,17 @@ impl Ekf {
                 return Err(error);
             }
         };
+        let mut pruned = Vec::new();
+        if let Some(remove) = unseen.filter(|_| compacted) {
+            pruned = self.compact_slots(&remove);
+        }
         let unknown: Vec<CheckedMeasurement> =
             checked.into_iter().filter(|m| !self.slot_of.contains_key(&m.id)).collect();
         // Checked above; within the input limits it cannot fail after the update.
         self.augment_checked(&unknown)?;
         report.augmented += unknown.len();
-        report.pruned = self.prune();
+        pruned.extend(self.prune());
+        report.pruned = pruned;
         report.position_std = self.position_std();
         Ok(report)
     }
@@ -857,14 +912,8 @@ impl Ekf {
         }
         if used > 0 && sign != 0.0 {
             let r = LANDMARK_DIM * used;
-            // The rank-r kernel takes W row by row.
-            scratch.w_rows.resize(r * n, 0.0);
-            for (i, row) in scratch.w_rows[..r * n].chunks_exact_mut(r).enumerate() {
-                for (k, o) in row.iter_mut().enumerate() {
-                    *o = scratch.w[k * n + i];
-                }
-            }
-            lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_rows[..r * n], r, sign);
+            // W's columns, n × r column-major, as the rank-r kernel takes it.
+            lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w[..r * n], r, sign);
         }
         self.scratch = scratch;
         self.mean = mean;
@@ -880,10 +929,16 @@ impl Ekf {
     /// landmarks still to be measured (gating, NIS, gains, and the coefficients `H_u W_q`); the
     /// row pass ([`rows::solve`]) then computes every row of W and of the mean update, in
     /// parallel, and [`lowrank::add_symmetric_rank_k`] applies `σ W Wᵀ`.
+    ///
+    /// With `remove` (landmark slots not among `known`), the large-frame path drops those
+    /// landmarks' entries from the mean and the covariance after the sequential pass (the last
+    /// step that can fail) and before the row pass, which then runs on the smaller state; the
+    /// small-frame path ignores it. The caller tells the two apart by the state size.
     fn update_sequential(
         &mut self,
         known: &[(usize, CheckedMeasurement)],
         gain_scale: f64,
+        remove: Option<&[bool]>,
     ) -> Result<Vec<(f64, bool)>, EkfError> {
         let n = self.mean.len();
         if n * known.len() <= SMALL_FRAME {
@@ -1006,9 +1061,25 @@ impl Ekf {
             );
             k0 = k1;
         }
+        // Nothing below can fail: drop the landmarks to prune, and renumber the measured
+        // landmarks' columns (never among them).
+        let mut n = n;
+        if let Some(remove) = remove {
+            let keep = keep_entries(remove);
+            let mut new_index = vec![usize::MAX; n];
+            for (new_i, &old_i) in keep.iter().enumerate() {
+                new_index[old_i] = new_i;
+            }
+            self.compact_entries(&keep);
+            n = keep.len();
+            for acc in &mut accepted {
+                acc.columns = acc.columns.map(|c| new_index[c]);
+            }
+        }
+        let p0 = self.cov.as_slice();
         if !accepted.is_empty() {
             let r = LANDMARK_DIM * accepted.len();
-            scratch.w_rows.resize(r * n, 0.0);
+            scratch.w_cols.resize(r * n, 0.0);
             let coefficients = rows::Coefficients { c: &scratch.c, ldc };
             rows::solve(
                 p0,
@@ -1017,11 +1088,11 @@ impl Ekf {
                 coefficients,
                 w_scale,
                 &mut self.mean,
-                &mut scratch.w_rows[..r * n],
+                &mut scratch.w_cols[..r * n],
             );
             self.mean[2] = wrap_angle(self.mean[2]);
             if sign != 0.0 {
-                lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_rows[..r * n], r, sign);
+                lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_cols[..r * n], r, sign);
             }
         }
         self.scratch = scratch;
@@ -1093,6 +1164,16 @@ fn advance_later_rows(
             w_row[2 * u + 1] = w_scale * ((m1 - first * acc.l10) * acc.inv_l11);
         }
     }
+}
+
+/// The state entries that remain when the landmark slots flagged in `remove` are dropped.
+fn keep_entries(remove: &[bool]) -> Vec<usize> {
+    (0..POSE_DIM)
+        .chain((0..remove.len()).filter(|&s| !remove[s]).flat_map(|s| {
+            let a = POSE_DIM + LANDMARK_DIM * s;
+            a..a + LANDMARK_DIM
+        }))
+        .collect()
 }
 
 /// `[f(x₀), …, f(x₄)]`, spelled out (`<[T; 5]>::map` was not inlined in the hot loops).

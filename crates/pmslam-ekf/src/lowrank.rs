@@ -18,6 +18,11 @@
 //!
 //! Cost: r·n² flops (only the lower triangle is multiplied) plus one read and write of P for
 //! the multiply and one write for the mirrored copy.
+//!
+//! Layout: W is column-major (n × r, leading dimension n), so both factors of every multiply
+//! (`W[rows, :]` and `W[cols, :]ᵀ`) have unit stride along the 8 rows or columns that
+//! matrixmultiply packs together: it packs them with contiguous copies instead of strided
+//! gathers (with W row-major the packing was ~15 % of the kernel's time in the replay).
 
 use nalgebra::storage::{Storage, StorageMut};
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Dyn, Matrix};
@@ -35,27 +40,40 @@ const STREAMING_MAX_RANK: usize = 4;
 const STREAMING_COLUMNS: usize = 64;
 /// Smaller states run on the calling thread (the pieces are the same, so are the bits).
 const PARALLEL_MIN_N: usize = 256;
+/// matrixmultiply's block of the inner dimension for f64 (`D_KC`, its default).
+const GEMM_KC: usize = 256;
+/// A row tile of the off-diagonal blocks takes the rest of the rows when fewer than this would
+/// be left after it (a tile of 5 rows or fewer would leave matrixmultiply).
+const TILE_SLACK: usize = 8;
 
-/// `cov[..n, ..n] += sign · w wᵀ` with `w` the n×r factor given as `w_rows`, its rows one after
-/// the other (i.e. `w_rows[i * r + k] = w[i, k]`, the r×n column-major transpose). `cov` is the
-/// capacity buffer (its leading dimension may exceed `n`).
+/// `cov[..n, ..n] += sign · w wᵀ` with `w` the n×r factor, column-major (`w[k * n + i]` is
+/// entry (i, k)). `cov` is the capacity buffer (its leading dimension may exceed `n`).
 pub(crate) fn add_symmetric_rank_k(
     cov: &mut DMatrix<f64>,
     n: usize,
-    w_rows: &[f64],
+    w: &[f64],
     r: usize,
     sign: f64,
 ) {
-    if n == 0 || r == 0 || w_rows.len() != n * r {
+    if n == 0 || r == 0 || w.len() != n * r {
         return;
     }
     let ld = cov.nrows();
     let data = &mut cov.as_mut_slice()[..ld * n];
+    let w = Factor { w, n, r };
     if r <= STREAMING_MAX_RANK {
-        streaming(data, ld, n, w_rows, r, sign);
+        streaming(data, ld, w, sign);
         return;
     }
-    lower_blocks(data, ld, (0, n), w_rows, r, sign, n >= PARALLEL_MIN_N);
+    lower_blocks(data, ld, (0, n), w, sign, n >= PARALLEL_MIN_N);
+}
+
+/// The factor W: n × r, column-major.
+#[derive(Clone, Copy)]
+struct Factor<'a> {
+    w: &'a [f64],
+    n: usize,
+    r: usize,
 }
 
 /// `P[c0..c1, c0..c1] += σ W[c0..c1, :] W[c0..c1, :]ᵀ`, both triangles, recursively: split
@@ -66,19 +84,17 @@ pub(crate) fn add_symmetric_rank_k(
 /// multiplies re-read the left factor once per 512 columns instead of once per tile. `columns`
 /// holds the columns `c0..c1` of the covariance buffer (leading dimension `ld`). The splits
 /// depend on the sizes only, so the bits do not depend on the number of threads.
-#[allow(clippy::too_many_arguments)]
 fn lower_blocks(
     columns: &mut [f64],
     ld: usize,
     (c0, c1): (usize, usize),
-    w_rows: &[f64],
-    r: usize,
+    w: Factor<'_>,
     sign: f64,
     parallel: bool,
 ) {
     let size = c1 - c0;
     if size <= TILE {
-        multiply(columns, ld, (c0, c0), (size, size), w_rows, r, sign);
+        multiply(columns, ld, (c0, c0), (size, size), w, sign);
         for j in 1..size {
             for i in 0..j {
                 columns[j * ld + c0 + i] = columns[i * ld + c0 + j];
@@ -92,12 +108,12 @@ fn lower_blocks(
     let (left, right) = columns.split_at_mut((h - c0) * ld);
     if parallel {
         rayon::join(
-            || lower_blocks(left, ld, (c0, h), w_rows, r, sign, parallel),
-            || lower_blocks(right, ld, (h, c1), w_rows, r, sign, parallel),
+            || lower_blocks(left, ld, (c0, h), w, sign, parallel),
+            || lower_blocks(right, ld, (h, c1), w, sign, parallel),
         );
     } else {
-        lower_blocks(left, ld, (c0, h), w_rows, r, sign, parallel);
-        lower_blocks(right, ld, (h, c1), w_rows, r, sign, parallel);
+        lower_blocks(left, ld, (c0, h), w, sign, parallel);
+        lower_blocks(right, ld, (h, c1), w, sign, parallel);
     }
     // The mirror targets: rows c0..h of the right columns, cut like the left columns into
     // pieces, piece p holding one segment per right column.
@@ -116,8 +132,8 @@ fn lower_blocks(
         let width = piece_columns.len() / ld;
         let mut row = h;
         while row < c1 {
-            let rows = TILE.min(c1 - row);
-            multiply(piece_columns, ld, (row, col), (rows, width), w_rows, r, sign);
+            let rows = if c1 - row < TILE + TILE_SLACK { c1 - row } else { TILE };
+            multiply(piece_columns, ld, (row, col), (rows, width), w, sign);
             transpose_into(
                 piece_columns,
                 ld,
@@ -180,13 +196,13 @@ fn multiply(
     ld: usize,
     (row, col): (usize, usize),
     (rows, cols): (usize, usize),
-    w_rows: &[f64],
-    r: usize,
+    Factor { w, n, r }: Factor<'_>,
     sign: f64,
 ) {
     let mut y = DMatrixViewMut::from_slice_with_strides_mut(&mut columns[row..], rows, cols, 1, ld);
-    let a = DMatrixView::from_slice_with_strides(&w_rows[row * r..], rows, r, r, 1);
-    let b = DMatrixView::from_slice(&w_rows[col * r..(col + cols) * r], r, cols);
+    // W[row.., :] (rows × r) and W[col.., :]ᵀ (r × cols), both views into column-major W.
+    let a = DMatrixView::from_slice_with_strides(&w[row..], rows, r, 1, n);
+    let b = DMatrixView::from_slice_with_strides(&w[col..], r, cols, n, 1);
     gemm_accumulate(&mut y, sign, &a, &b);
 }
 
@@ -194,6 +210,13 @@ fn multiply(
 /// 5, else by a plain loop. nalgebra 0.35's own small-size fallback must not see a factor whose
 /// columns are strided (row-major views): it walks the column's whole underlying slice, not its
 /// rows, and reads and writes out of bounds.
+///
+/// The plain loop does matrixmultiply's arithmetic for each entry (its FMA kernels, the ones
+/// chosen on x86-64 with AVX-512 or FMA): per block of [`GEMM_KC`] inner indices the products
+/// are summed by fused multiply-adds in index order from zero, and the block's sum `ab` enters
+/// as `y ← alpha·ab + y` in one fused multiply-add. So an entry's bits do not depend on the
+/// size of the block it is computed in (which depends on the state size: the update's results
+/// are the same whether pruned landmarks are dropped before or after it).
 pub(crate) fn gemm_accumulate<SY, SA, SB>(
     y: &mut Matrix<f64, Dyn, Dyn, SY>,
     alpha: f64,
@@ -212,42 +235,47 @@ pub(crate) fn gemm_accumulate<SY, SA, SB>(
         return;
     }
     for j in 0..cols {
-        for p in 0..inner {
-            let bpj = alpha * b[(p, j)];
-            for i in 0..rows {
-                y[(i, j)] += a[(i, p)] * bpj;
+        for i in 0..rows {
+            let mut c = y[(i, j)];
+            for k0 in (0..inner).step_by(GEMM_KC) {
+                let mut ab = 0.0f64;
+                for p in k0..(k0 + GEMM_KC).min(inner) {
+                    ab = a[(i, p)].mul_add(b[(p, j)], ab);
+                }
+                c = alpha.mul_add(ab, c);
             }
+            y[(i, j)] = c;
         }
     }
 }
 
 /// One pass over all n² entries for a small rank: column j gets `σ Σ_k w[:, k] w[j, k]`, summed
 /// over k in the same order for every entry; columns in parallel chunks.
-fn streaming(data: &mut [f64], ld: usize, n: usize, w_rows: &[f64], r: usize, sign: f64) {
+fn streaming(data: &mut [f64], ld: usize, Factor { w, n, r }: Factor<'_>, sign: f64) {
     let chunk = |(c, columns): (usize, &mut [f64])| {
         for (dj, column) in columns.chunks_mut(ld).enumerate() {
             let j = c * STREAMING_COLUMNS + dj;
             let column = &mut column[..n];
-            let wj = &w_rows[j * r..(j + 1) * r];
             match r {
                 1 => {
-                    let a0 = wj[0];
-                    for (c, &x0) in column.iter_mut().zip(w_rows) {
+                    let a0 = w[j];
+                    for (c, &x0) in column.iter_mut().zip(&w[..n]) {
                         *c += sign * (x0 * a0);
                     }
                 }
                 2 => {
-                    let (a0, a1) = (wj[0], wj[1]);
-                    for (c, wi) in column.iter_mut().zip(w_rows.chunks_exact(2)) {
+                    let (a0, a1) = (w[j], w[n + j]);
+                    let (w0, w1) = (&w[..n], &w[n..2 * n]);
+                    for ((c, &x0), &x1) in column.iter_mut().zip(w0).zip(w1) {
                         // Same expression for (i, j) and (j, i): products commute, sum in k order.
-                        *c += sign * (wi[0] * a0 + wi[1] * a1);
+                        *c += sign * (x0 * a0 + x1 * a1);
                     }
                 }
                 _ => {
-                    for (c, wi) in column.iter_mut().zip(w_rows.chunks_exact(r)) {
-                        let mut sum = wi[0] * wj[0];
+                    for (i, c) in column.iter_mut().enumerate() {
+                        let mut sum = w[i] * w[j];
                         for k in 1..r {
-                            sum += wi[k] * wj[k];
+                            sum += w[k * n + i] * w[k * n + j];
                         }
                         *c += sign * sum;
                     }
