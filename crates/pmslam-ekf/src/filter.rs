@@ -6,6 +6,7 @@ use crate::lowrank;
 use crate::model::{self, Odometry, Pose2, wrap_angle};
 use crate::rows;
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Matrix2, Matrix3, Vector2};
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// Number of pose entries at the head of the state: x, y, heading.
@@ -34,6 +35,8 @@ const CAPACITY_PAD: usize = 8;
 /// ([`Ekf::update_sequential_small`]): its n × 2m factor (≤ 1 MiB) stays in cache, and the
 /// separate pass over the local rows would cost as much as it saves.
 const SMALL_FRAME: usize = 65_536;
+/// States from this size augment on rayon's pool.
+const PARALLEL_AUGMENT_MIN_N: usize = 256;
 /// Measurements per block of the sequential pass (see `advance_later_rows`).
 const SEQUENTIAL_BLOCK: usize = 32;
 
@@ -244,7 +247,7 @@ impl std::fmt::Debug for Ekf {
 }
 
 /// Per-update work buffers, kept so that frames do not allocate (and page-fault) afresh.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 struct Scratch {
     w: Vec<f64>,
     m: Vec<f64>,
@@ -252,6 +255,16 @@ struct Scratch {
     wr: Vec<f64>,
     c: Vec<f64>,
     w_cols: Vec<f64>,
+    /// A second covariance buffer: an update that drops landmarks copies the kept block into it
+    /// and swaps it with the covariance.
+    spare: Option<DMatrix<f64>>,
+}
+
+impl Clone for Scratch {
+    /// Empty buffers: their contents are never read before written.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
 }
 
 impl Ekf {
@@ -598,21 +611,36 @@ impl Ekf {
         self.reserve(n1);
         let ld = self.cov.nrows();
         let data = self.cov.as_mut_slice();
-        // P_lj = G_x P_xj for the old columns j: the new rows, one run per column.
-        for j in 0..n0 {
-            let column = &mut data[j * ld..j * ld + n1];
-            let pose_rows = nalgebra::Vector3::new(column[0], column[1], column[2]);
+        // P_lj = G_x P_xj for the old columns j (the new rows, one run per column) and their
+        // mirror P_jl (the new columns' old rows), both from the pose rows of the old columns,
+        // by the same expression, so the two are equal bit for bit. Columns in parallel for
+        // large states (each entry is computed by the same code whichever thread runs it).
+        let pose_rows: Vec<nalgebra::Vector3<f64>> = (0..n0)
+            .map(|j| nalgebra::Vector3::new(data[j * ld], data[j * ld + 1], data[j * ld + 2]))
+            .collect();
+        let (old_columns, new_columns) = data.split_at_mut(n0 * ld);
+        let new_rows = |(column, p): (&mut [f64], &nalgebra::Vector3<f64>)| {
             for (k, (_, _, g_pose)) in new.iter().enumerate() {
-                let row = g_pose * pose_rows;
+                let row = g_pose * p;
                 column[n0 + LANDMARK_DIM * k] = row[0];
                 column[n0 + LANDMARK_DIM * k + 1] = row[1];
             }
-        }
-        // Their mirror P_jl, the new columns' old rows.
-        for j in 0..n0 {
-            for a in n0..n1 {
-                data[a * ld + j] = data[j * ld + a];
+        };
+        let mirror = |(t, column): (usize, &mut [f64])| {
+            let g_pose = &new[t / LANDMARK_DIM].2;
+            for (x, p) in column[..n0].iter_mut().zip(&pose_rows) {
+                *x = (g_pose * p)[t % LANDMARK_DIM];
             }
+        };
+        let new_columns = &mut new_columns[..(n1 - n0) * ld];
+        if n0 >= PARALLEL_AUGMENT_MIN_N {
+            rayon::join(
+                || old_columns.par_chunks_mut(ld).zip(&pose_rows).for_each(new_rows),
+                || new_columns.par_chunks_mut(ld).enumerate().for_each(mirror),
+            );
+        } else {
+            old_columns.chunks_mut(ld).zip(&pose_rows).for_each(new_rows);
+            new_columns.chunks_mut(ld).enumerate().for_each(mirror);
         }
         // Between new landmarks (each against the earlier ones, through the pose rows of their
         // columns, as one-by-one augments do), and each one's own block.
@@ -734,13 +762,7 @@ impl Ekf {
         // kept rows: every source (old index) is at or after its destination in column-major
         // order, and later sources lie after earlier destinations, so `copy_within` (a memmove)
         // never overwrites a source still to be read.
-        let mut runs: Vec<(usize, usize, usize)> = Vec::new(); // (old row, new row, length)
-        for (new_i, &old_i) in keep_entries.iter().enumerate() {
-            match runs.last_mut() {
-                Some((old, new, len)) if *old + *len == old_i && *new + *len == new_i => *len += 1,
-                _ => runs.push((old_i, new_i, 1)),
-            }
-        }
+        let runs = runs_of(keep_entries);
         let ld = self.cov.nrows();
         let data = self.cov.as_mut_slice();
         for (new_j, &old_j) in keep_entries.iter().enumerate() {
@@ -957,6 +979,7 @@ impl Ekf {
         let local_rows = POSE_DIM + ldc;
         scratch.wr.resize(local_rows * ldc, 0.0);
         scratch.c.resize(ldc * ldc, 0.0);
+        let spare = scratch.spare.take();
         let (wr, c, y) = (&mut scratch.wr, &mut scratch.c, &mut scratch.y);
         let state_rows: Vec<usize> = (0..local_rows)
             .map(|local| match local.checked_sub(POSE_DIM) {
@@ -965,112 +988,135 @@ impl Ekf {
             })
             .collect();
         let state_row = |local: usize| state_rows[local];
-        let mut xr: Vec<f64> = state_rows.iter().map(|&row| self.mean[row]).collect();
-        let mut accepted: Vec<rows::Accepted> = Vec::with_capacity(known.len());
-        let mut results = Vec::with_capacity(known.len());
+        let (mean, gate_nis) = (&self.mean, self.config.gate_nis);
         let p0 = self.cov.as_slice();
-        // Blocks of measurements: within a block the local rows of its measurements are kept up
-        // to date step by step; the rows of later measurements get the block's columns at its
-        // end, with one multiply (`advance_later_rows`).
-        let mut k0 = 0;
-        while k0 < known.len() {
-            let k1 = (k0 + SEQUENTIAL_BLOCK).min(known.len());
-            let u_start = accepted.len();
-            let block_rows_end = POSE_DIM + LANDMARK_DIM * k1;
-            for (k, (slot, measurement)) in known.iter().enumerate().take(k1).skip(k0) {
-                let a = POSE_DIM + LANDMARK_DIM * slot;
-                let used = accepted.len();
-                let la = POSE_DIM + LANDMARK_DIM * k;
-                let pose = Pose2::new(xr[0], xr[1], xr[2]);
-                let landmark = Vector2::new(xr[la], xr[la + 1]);
-                let z_hat = model::observe(pose, landmark);
-                let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
-                let columns = [0, 1, 2, a, a + 1];
-                let locals = [0, 1, 2, la, la + 1];
-                let h = [
-                    [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
-                    [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
-                ];
-                // This measurement's coefficients C_qu = σ (H W_q)ᵀ into columns 2·used, 2·used + 1
-                // (kept only if it is accepted).
-                let (c0, c1) = c[2 * used * ldc..(2 * used + 2) * ldc].split_at_mut(ldc);
-                for (qt, (e0, e1)) in c0[..2 * used].iter_mut().zip(&mut c1[..2 * used]).enumerate()
-                {
-                    let v = gather5(&locals, |l| wr[l * ldc + qt]);
-                    let [e_0, e_1] = [dot5(&h[0], v) * sign, dot5(&h[1], v) * sign];
-                    (*e0, *e1) = (e_0, e_1);
-                }
-                let (c0, c1) = (&c0[..2 * used], &c1[..2 * used]);
-                // M = P_j Hᵀ at a local row: P₀ Hᵀ plus this frame's earlier updates Σ_q W_q C_qu.
-                let m_at = |l: usize, w_row: &[f64]| -> [f64; 2] {
-                    let row = state_row(l);
-                    let v = gather5(&columns, |c| p0[c * ld + row]);
-                    let g = [dot5(&h[0], v), dot5(&h[1], v)];
-                    let (d0, d1) = dot2(w_row, c0, c1);
-                    [g[0] + d0, g[1] + d1]
-                };
-                let m5 = gather5(&locals, |l| m_at(l, &wr[l * ldc..l * ldc + 2 * used]));
-                let mut s = measurement.r;
-                for (r, hr) in h.iter().enumerate() {
-                    for t in 0..2 {
-                        s[(r, t)] += dot5(hr, gather5(&m5, |m| m[t]));
+        let mut sequential = || -> Result<Sequential, EkfError> {
+            let mut xr: Vec<f64> = state_rows.iter().map(|&row| mean[row]).collect();
+            let mut accepted: Vec<rows::Accepted> = Vec::with_capacity(known.len());
+            let mut results = Vec::with_capacity(known.len());
+            // Blocks of measurements: within a block the local rows of its measurements are kept up
+            // to date step by step; the rows of later measurements get the block's columns at its
+            // end, with one multiply (`advance_later_rows`).
+            let mut k0 = 0;
+            while k0 < known.len() {
+                let k1 = (k0 + SEQUENTIAL_BLOCK).min(known.len());
+                let u_start = accepted.len();
+                let block_rows_end = POSE_DIM + LANDMARK_DIM * k1;
+                for (k, (slot, measurement)) in known.iter().enumerate().take(k1).skip(k0) {
+                    let a = POSE_DIM + LANDMARK_DIM * slot;
+                    let used = accepted.len();
+                    let la = POSE_DIM + LANDMARK_DIM * k;
+                    let pose = Pose2::new(xr[0], xr[1], xr[2]);
+                    let landmark = Vector2::new(xr[la], xr[la + 1]);
+                    let z_hat = model::observe(pose, landmark);
+                    let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
+                    let columns = [0, 1, 2, a, a + 1];
+                    let locals = [0, 1, 2, la, la + 1];
+                    let h = [
+                        [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
+                        [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
+                    ];
+                    // This measurement's coefficients C_qu = σ (H W_q)ᵀ into columns 2·used, 2·used + 1
+                    // (kept only if it is accepted).
+                    let (c0, c1) = c[2 * used * ldc..(2 * used + 2) * ldc].split_at_mut(ldc);
+                    for (qt, (e0, e1)) in
+                        c0[..2 * used].iter_mut().zip(&mut c1[..2 * used]).enumerate()
+                    {
+                        let v = gather5(&locals, |l| wr[l * ldc + qt]);
+                        let [e_0, e_1] = [dot5(&h[0], v) * sign, dot5(&h[1], v) * sign];
+                        (*e0, *e1) = (e_0, e_1);
                     }
+                    let (c0, c1) = (&c0[..2 * used], &c1[..2 * used]);
+                    // M = P_j Hᵀ at a local row: P₀ Hᵀ plus this frame's earlier updates Σ_q W_q C_qu.
+                    let m_at = |l: usize, w_row: &[f64]| -> [f64; 2] {
+                        let row = state_row(l);
+                        let v = gather5(&columns, |c| p0[c * ld + row]);
+                        let g = [dot5(&h[0], v), dot5(&h[1], v)];
+                        let (d0, d1) = dot2(w_row, c0, c1);
+                        [g[0] + d0, g[1] + d1]
+                    };
+                    let m5 = gather5(&locals, |l| m_at(l, &wr[l * ldc..l * ldc + 2 * used]));
+                    let mut s = measurement.r;
+                    for (r, hr) in h.iter().enumerate() {
+                        for t in 0..2 {
+                            s[(r, t)] += dot5(hr, gather5(&m5, |m| m[t]));
+                        }
+                    }
+                    let Gated { nis, accepted: is_accepted, g_nu, l00, l10, l11 } =
+                        gate(&s, measurement, z_hat, gate_nis, gain_scale)?;
+                    results.push((nis, is_accepted));
+                    if !is_accepted {
+                        continue;
+                    }
+                    let this = rows::Accepted {
+                        columns,
+                        h,
+                        inv_l00: 1.0 / l00,
+                        l10,
+                        inv_l11: 1.0 / l11,
+                        g_nu: [g_nu.x, g_nu.y],
+                    };
+                    // The rows still needed: the pose and the landmarks measured later in the frame.
+                    let mut update_row = |l: usize, m: [f64; 2], wr: &mut [f64]| {
+                        let first = m[0] * this.inv_l00;
+                        wr[l * ldc + 2 * used] = w_scale * first;
+                        wr[l * ldc + 2 * used + 1] =
+                            w_scale * ((m[1] - first * l10) * this.inv_l11);
+                        xr[l] += m[0] * this.g_nu[0] + m[1] * this.g_nu[1];
+                    };
+                    for (l, &m) in m5.iter().enumerate().take(POSE_DIM) {
+                        update_row(l, m, wr);
+                    }
+                    for l in la + LANDMARK_DIM..block_rows_end {
+                        let m = m_at(l, &wr[l * ldc..l * ldc + 2 * used]);
+                        update_row(l, m, wr);
+                    }
+                    xr[2] = wrap_angle(xr[2]);
+                    accepted.push(this);
                 }
-                let Gated { nis, accepted: is_accepted, g_nu, l00, l10, l11 } =
-                    gate(&s, measurement, z_hat, self.config.gate_nis, gain_scale)?;
-                results.push((nis, is_accepted));
-                if !is_accepted {
-                    continue;
-                }
-                let this = rows::Accepted {
-                    columns,
-                    h,
-                    inv_l00: 1.0 / l00,
-                    l10,
-                    inv_l11: 1.0 / l11,
-                    g_nu: [g_nu.x, g_nu.y],
-                };
-                // The rows still needed: the pose and the landmarks measured later in the frame.
-                let mut update_row = |l: usize, m: [f64; 2], wr: &mut [f64]| {
-                    let first = m[0] * this.inv_l00;
-                    wr[l * ldc + 2 * used] = w_scale * first;
-                    wr[l * ldc + 2 * used + 1] = w_scale * ((m[1] - first * l10) * this.inv_l11);
-                    xr[l] += m[0] * this.g_nu[0] + m[1] * this.g_nu[1];
-                };
-                for (l, &m) in m5.iter().enumerate().take(POSE_DIM) {
-                    update_row(l, m, wr);
-                }
-                for l in la + LANDMARK_DIM..block_rows_end {
-                    let m = m_at(l, &wr[l * ldc..l * ldc + 2 * used]);
-                    update_row(l, m, wr);
-                }
-                xr[2] = wrap_angle(xr[2]);
-                accepted.push(this);
+                let later = Later { from: block_rows_end, state_rows: &state_rows };
+                advance_later_rows(
+                    p0,
+                    ld,
+                    later,
+                    &accepted,
+                    u_start,
+                    (wr, c, ldc),
+                    w_scale,
+                    &mut xr,
+                    y,
+                );
+                k0 = k1;
             }
-            let later = Later { from: block_rows_end, state_rows: &state_rows };
-            advance_later_rows(
-                p0,
-                ld,
-                later,
-                &accepted,
-                u_start,
-                (wr, c, ldc),
-                w_scale,
-                &mut xr,
-                y,
-            );
-            k0 = k1;
-        }
+            Ok((accepted, results))
+        };
+        // The landmarks to drop: their block is copied out (memory-bound, in parallel) while the
+        // sequential pass (serial) runs; it replaces the covariance only if the pass succeeds.
+        let keep = remove.map(keep_entries);
+        let (sequential, spare) = match &keep {
+            Some(keep) => rayon::join(sequential, || Some(compact_into(p0, ld, keep, spare))),
+            None => (sequential(), spare),
+        };
+        let (mut accepted, results) = match sequential {
+            Ok(done) => done,
+            Err(error) => {
+                scratch.spare = spare;
+                self.scratch = scratch;
+                return Err(error);
+            }
+        };
         // Nothing below can fail: drop the landmarks to prune, and renumber the measured
         // landmarks' columns (never among them).
         let mut n = n;
-        if let Some(remove) = remove {
-            let keep = keep_entries(remove);
+        scratch.spare = spare;
+        if let (Some(keep), Some(compacted)) = (keep, &mut scratch.spare) {
             let mut new_index = vec![usize::MAX; n];
             for (new_i, &old_i) in keep.iter().enumerate() {
                 new_index[old_i] = new_i;
+                self.mean[new_i] = self.mean[old_i];
             }
-            self.compact_entries(&keep);
+            self.mean.truncate(keep.len());
+            std::mem::swap(&mut self.cov, compacted);
             n = keep.len();
             for acc in &mut accepted {
                 acc.columns = acc.columns.map(|c| new_index[c]);
@@ -1099,6 +1145,10 @@ impl Ekf {
         Ok(results)
     }
 }
+
+/// What the sequential pass yields: the accepted measurements (for the row pass) and one
+/// `(nis, accepted)` per known measurement.
+type Sequential = (Vec<rows::Accepted>, Vec<(f64, bool)>);
 
 /// The local rows from which [`advance_later_rows`] works, and the state row of every local row.
 #[derive(Clone, Copy)]
@@ -1164,6 +1214,34 @@ fn advance_later_rows(
             w_row[2 * u + 1] = w_scale * ((m1 - first * acc.l10) * acc.inv_l11);
         }
     }
+}
+
+/// `keep` (increasing entries) as runs of consecutive entries: (old index, new index, length).
+fn runs_of(keep: &[usize]) -> Vec<(usize, usize, usize)> {
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    for (new_i, &old_i) in keep.iter().enumerate() {
+        match runs.last_mut() {
+            Some((old, new, len)) if *old + *len == old_i && *new + *len == new_i => *len += 1,
+            _ => runs.push((old_i, new_i, 1)),
+        }
+    }
+    runs
+}
+
+/// The block of the entries `keep` (increasing) of the covariance buffer `p0` (square, leading
+/// dimension `ld`), copied into `into` (replaced by an `ld` × `ld` buffer unless it is one),
+/// columns in parallel. The entries outside the block are left as they were.
+fn compact_into(p0: &[f64], ld: usize, keep: &[usize], into: Option<DMatrix<f64>>) -> DMatrix<f64> {
+    let mut into = into.filter(|m| m.shape() == (ld, ld)).unwrap_or_else(|| DMatrix::zeros(ld, ld));
+    let runs = runs_of(keep);
+    let data = &mut into.as_mut_slice()[..ld * keep.len()];
+    data.par_chunks_mut(ld).zip(keep).for_each(|(column, &old_j)| {
+        let source = &p0[old_j * ld..(old_j + 1) * ld];
+        for &(old_i, new_i, len) in &runs {
+            column[new_i..new_i + len].copy_from_slice(&source[old_i..old_i + len]);
+        }
+    });
+    into
 }
 
 /// The state entries that remain when the landmark slots flagged in `remove` are dropped.
