@@ -2,10 +2,10 @@
 //! accepted measurement), σ = ±1, over the whole active block, keeping `P` exactly symmetric,
 //! spread over rayon's pool.
 //!
-//! Exact symmetry: for a large rank the lower triangle (with the diagonal blocks) is computed
-//! by recursive blocking ([`lower_blocks`]: off-diagonal blocks as matrix multiplies of 512 ×
-//! [`TILE`], diagonal leaves of at most [`TILE`]), and each tile of the lower triangle is copied
-//! transposed onto the upper one right after its multiply, while it is in cache. For a small
+//! Exact symmetry: for a large rank one triangle (with the diagonal blocks) is computed by
+//! recursive blocking ([`lower_blocks`]: off-diagonal blocks as matrix multiplies of 512 ×
+//! [`TILE`], diagonal leaves of at most [`TILE`]), and each off-diagonal tile is copied
+//! transposed onto the other triangle right after its multiply, while it is in cache. For a small
 //! rank every entry is computed by the streaming loop, and element (i, j) is
 //! `P_ij + σ Σ_k W_ik W_jk` while
 //! (j, i) is `P_ji + σ Σ_k W_jk W_ik`: the products are equal (multiplication commutes) and are
@@ -31,8 +31,8 @@ use rayon::prelude::*;
 /// Columns per slab of the multiply and of the mirror copy: the unit of parallel work. A slab's
 /// right factor (r × 256) is packed once for the whole slab.
 const TILE: usize = 256;
-/// Columns per piece of an off-diagonal block of the recursion.
-const OFF_DIAGONAL_COLUMNS: usize = 512;
+/// Rows per tile of an off-diagonal block of the recursion (a tile is about this × [`TILE`]).
+const OFF_DIAGONAL_ROWS: usize = 512;
 /// Ranks up to this use the streaming loop (nalgebra's gemm only switches to `matrixmultiply`
 /// above 5 columns, and its fallback is slower than one fused pass).
 const STREAMING_MAX_RANK: usize = 4;
@@ -77,13 +77,14 @@ struct Factor<'a> {
 }
 
 /// `P[c0..c1, c0..c1] += σ W[c0..c1, :] W[c0..c1, :]ᵀ`, both triangles, recursively: split
-/// the columns at h, do the two diagonal blocks (in parallel), then the off-diagonal block
-/// `P[h..c1, c0..h]` as multiplies of at most 512 columns × [`TILE`] rows, each tile copied
-/// transposed onto `P[c0..h, h..c1]` while it is in cache. Leaves (at most [`TILE`] wide) are
-/// one multiply of the whole block and mirror their upper triangle from the lower one. Large
-/// multiplies re-read the left factor once per 512 columns instead of once per tile. `columns`
-/// holds the columns `c0..c1` of the covariance buffer (leading dimension `ld`). The splits
-/// depend on the sizes only, so the bits do not depend on the number of threads.
+/// the columns at h, do the two diagonal blocks (in parallel), then the off-diagonal block on
+/// its upper side `P[c0..h, h..c1]`, in parallel slabs of about [`TILE`] of its (more
+/// numerous) columns, each as multiplies of at most [`OFF_DIAGONAL_ROWS`] rows, each tile
+/// copied transposed onto `P[h..c1, c0..h]` while it is in cache. Leaves (at most [`TILE`]
+/// wide) are one multiply of the whole block and mirror their upper triangle from the lower
+/// one. `columns` holds the columns `c0..c1` of the covariance buffer (leading dimension `ld`).
+/// The splits depend on the sizes only, and an entry's bits do not depend on the block it is
+/// computed in (see [`gemm_accumulate`]), so the bits do not depend on the number of threads.
 fn lower_blocks(
     columns: &mut [f64],
     ld: usize,
@@ -115,45 +116,58 @@ fn lower_blocks(
         lower_blocks(left, ld, (c0, h), w, sign, parallel);
         lower_blocks(right, ld, (h, c1), w, sign, parallel);
     }
-    // The mirror targets: rows c0..h of the right columns, cut like the left columns into
-    // pieces, piece p holding one segment per right column.
-    let pieces = (h - c0).div_ceil(OFF_DIAGONAL_COLUMNS);
-    let mut targets: Vec<Vec<&mut [f64]>> =
-        (0..pieces).map(|_| Vec::with_capacity(c1 - h)).collect();
-    for column in right.chunks_mut(ld) {
-        for (target, segment) in
-            targets.iter_mut().zip(column[c0..h].chunks_mut(OFF_DIAGONAL_COLUMNS))
-        {
-            target.push(segment);
+    // The off-diagonal block is computed on its upper side, P[c0..h, h..c1] (rows c0..h of
+    // the right columns), in slabs of about TILE right columns: the right block is the wider
+    // one, so there are more and smaller units of parallel work than slabs of left columns
+    // would give (better balanced on two threads). Slab widths absorb a remainder of fewer
+    // than TILE_SLACK columns. The mirror targets: rows h..c1 of the left columns, cut like
+    // the right columns, slab s holding one segment per left column.
+    let mut bounds = vec![h];
+    while let Some(&last) = bounds.last().filter(|&&b| b < c1) {
+        bounds.push(if c1 - last < TILE + TILE_SLACK { c1 } else { last + TILE });
+    }
+    let mut slabs: Vec<Slab<'_>> = Vec::with_capacity(bounds.len());
+    let mut rest = right;
+    for pair in bounds.windows(2) {
+        let (slab, tail) = rest.split_at_mut((pair[1] - pair[0]) * ld);
+        slabs.push((pair[0], slab, Vec::with_capacity(h - c0)));
+        rest = tail;
+    }
+    for column in left.chunks_mut(ld) {
+        let mut segment = &mut column[h..c1];
+        for (pair, (_, _, target)) in bounds.windows(2).zip(slabs.iter_mut()) {
+            let (this, tail) = segment.split_at_mut(pair[1] - pair[0]);
+            target.push(this);
+            segment = tail;
         }
     }
-    let piece = |(p, (piece_columns, upper)): (usize, (&mut [f64], &mut Vec<&mut [f64]>))| {
-        let col = c0 + p * OFF_DIAGONAL_COLUMNS;
-        let width = piece_columns.len() / ld;
-        let mut row = h;
-        while row < c1 {
-            let rows = if c1 - row < TILE + TILE_SLACK { c1 - row } else { TILE };
-            multiply(piece_columns, ld, (row, col), (rows, width), w, sign);
+    let slab = |(col, slab_columns, lower): &mut Slab<'_>| {
+        let (col, width) = (*col, slab_columns.len() / ld);
+        let mut row = c0;
+        while row < h {
+            let rows =
+                if h - row < OFF_DIAGONAL_ROWS + TILE_SLACK { h - row } else { OFF_DIAGONAL_ROWS };
+            multiply(slab_columns, ld, (row, col), (rows, width), w, sign);
             transpose_into(
-                piece_columns,
+                slab_columns,
                 ld,
                 (row, rows),
                 width,
-                &mut upper[row - h..row - h + rows],
+                &mut lower[row - c0..row - c0 + rows],
             );
             row += rows;
         }
     };
-    let left_pieces = left.chunks_mut(ld * OFF_DIAGONAL_COLUMNS);
     if parallel {
-        left.par_chunks_mut(ld * OFF_DIAGONAL_COLUMNS)
-            .zip(targets.par_iter_mut())
-            .enumerate()
-            .for_each(piece);
+        slabs.par_iter_mut().for_each(slab);
     } else {
-        left_pieces.zip(targets.iter_mut()).enumerate().for_each(piece);
+        slabs.iter_mut().for_each(slab);
     }
 }
+
+/// A slab of an off-diagonal block: its first column, its columns of the buffer, and the
+/// segments of the transposed tile's target, one per column of the other side.
+type Slab<'a> = (usize, &'a mut [f64], Vec<&'a mut [f64]>);
 
 /// `dst[a][b] = src[b·ld + row + a]` for a < rows, b < width: the tile at rows `row..` of the
 /// columns in `src`, transposed into `rows` destination segments, 8×8 blocks at a time
