@@ -221,7 +221,7 @@ fn multiply(
 }
 
 /// `y += alpha · a · b`, through matrixmultiply (nalgebra's gemm) when every dimension exceeds
-/// 5, else by a plain loop. nalgebra 0.35's own small-size fallback must not see a factor whose
+/// 5 (or the inner one does: the others are then padded with zeros), else by a plain loop. nalgebra 0.35's own small-size fallback must not see a factor whose
 /// columns are strided (row-major views): it walks the column's whole underlying slice, not its
 /// rows, and reads and writes out of bounds.
 ///
@@ -246,6 +246,22 @@ pub(crate) fn gemm_accumulate<SY, SA, SB>(
     let inner = a.ncols();
     if rows > NALGEBRA_SMALL_DIM && cols > NALGEBRA_SMALL_DIM && inner > NALGEBRA_SMALL_DIM {
         y.gemm(alpha, a, b, 1.0);
+        return;
+    }
+    if inner > NALGEBRA_SMALL_DIM && rows > 0 && cols > 0 {
+        // Few rows or columns (e.g. the row pass's last block of one or two measurements):
+        // padded with zero rows and columns to matrixmultiply's sizes, which computes every
+        // entry on its own, so the real ones get its arithmetic (and its speed).
+        let (padded_rows, padded_cols) =
+            (rows.max(NALGEBRA_SMALL_DIM + 1), cols.max(NALGEBRA_SMALL_DIM + 1));
+        let mut yp = DMatrix::<f64>::zeros(padded_rows, padded_cols);
+        yp.view_mut((0, 0), (rows, cols)).copy_from(y);
+        let mut ap = DMatrix::<f64>::zeros(padded_rows, inner);
+        ap.view_mut((0, 0), (rows, inner)).copy_from(a);
+        let mut bp = DMatrix::<f64>::zeros(inner, padded_cols);
+        bp.view_mut((0, 0), (inner, cols)).copy_from(b);
+        yp.gemm(alpha, &ap, &bp, 1.0);
+        y.copy_from(&yp.view((0, 0), (rows, cols)));
         return;
     }
     for j in 0..cols {
