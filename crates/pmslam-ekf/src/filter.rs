@@ -226,7 +226,7 @@ pub struct Ekf {
     frame: u64,
     rejected_total: u64,
     /// Reused across updates (sized on demand, never read before written): the local rows of
-    /// W and the coefficients of the sequential pass, and the W factors of a frame (column-major
+    /// W and the coefficients of the sequential pass, and the W factors of a frame (row-major
     /// n × 2m).
     scratch: Scratch,
 }
@@ -254,7 +254,7 @@ struct Scratch {
     y: Vec<f64>,
     wr: Vec<f64>,
     c: Vec<f64>,
-    w_cols: Vec<f64>,
+    w_rows: Vec<f64>,
     /// A second covariance buffer: an update that drops landmarks copies the kept block into it
     /// and swaps it with the covariance.
     spare: Option<DMatrix<f64>>,
@@ -934,8 +934,14 @@ impl Ekf {
         }
         if used > 0 && sign != 0.0 {
             let r = LANDMARK_DIM * used;
-            // W's columns, n × r column-major, as the rank-r kernel takes it.
-            lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w[..r * n], r, sign);
+            // The rank-r kernel takes W row by row.
+            scratch.w_rows.resize(r * n, 0.0);
+            for (i, row) in scratch.w_rows[..r * n].chunks_exact_mut(r).enumerate() {
+                for (k, o) in row.iter_mut().enumerate() {
+                    *o = scratch.w[k * n + i];
+                }
+            }
+            lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_rows[..r * n], r, sign);
         }
         self.scratch = scratch;
         self.mean = mean;
@@ -1125,7 +1131,7 @@ impl Ekf {
         let p0 = self.cov.as_slice();
         if !accepted.is_empty() {
             let r = LANDMARK_DIM * accepted.len();
-            scratch.w_cols.resize(r * n, 0.0);
+            scratch.w_rows.resize(r * n, 0.0);
             let coefficients = rows::Coefficients { c: &scratch.c, ldc };
             rows::solve(
                 p0,
@@ -1134,11 +1140,11 @@ impl Ekf {
                 coefficients,
                 w_scale,
                 &mut self.mean,
-                &mut scratch.w_cols[..r * n],
+                &mut scratch.w_rows[..r * n],
             );
             self.mean[2] = wrap_angle(self.mean[2]);
             if sign != 0.0 {
-                lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_cols[..r * n], r, sign);
+                lowrank::add_symmetric_rank_k(&mut self.cov, n, &scratch.w_rows[..r * n], r, sign);
             }
         }
         self.scratch = scratch;

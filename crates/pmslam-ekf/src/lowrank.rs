@@ -19,10 +19,10 @@
 //! Cost: r·n² flops (only the lower triangle is multiplied) plus one read and write of P for
 //! the multiply and one write for the mirrored copy.
 //!
-//! Layout: W is column-major (n × r, leading dimension n), so both factors of every multiply
-//! (`W[rows, :]` and `W[cols, :]ᵀ`) have unit stride along the 8 rows or columns that
-//! matrixmultiply packs together: it packs them with contiguous copies instead of strided
-//! gathers (with W row-major the packing was ~15 % of the kernel's time in the replay).
+//! Layout: W is row-major (`w[i * r + k]`), so the rows of a tile's factors are one
+//! contiguous run of memory. Column-major W (contiguous copies in matrixmultiply's packing,
+//! but r runs of n entries far apart) was tried: its packing cost ~30 % more (`large_frame`
+//! 2000 × 400: packing 0.23 of the kernel's samples against 0.17).
 
 use nalgebra::storage::{Storage, StorageMut};
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, Dyn, Matrix};
@@ -46,7 +46,7 @@ const GEMM_KC: usize = 256;
 /// be left after it (a tile of 5 rows or fewer would leave matrixmultiply).
 const TILE_SLACK: usize = 8;
 
-/// `cov[..n, ..n] += sign · w wᵀ` with `w` the n×r factor, column-major (`w[k * n + i]` is
+/// `cov[..n, ..n] += sign · w wᵀ` with `w` the n×r factor given row by row (`w[i * r + k]` is
 /// entry (i, k)). `cov` is the capacity buffer (its leading dimension may exceed `n`).
 pub(crate) fn add_symmetric_rank_k(
     cov: &mut DMatrix<f64>,
@@ -68,7 +68,7 @@ pub(crate) fn add_symmetric_rank_k(
     lower_blocks(data, ld, (0, n), w, sign, n >= PARALLEL_MIN_N);
 }
 
-/// The factor W: n × r, column-major.
+/// The factor W: n × r, row-major.
 #[derive(Clone, Copy)]
 struct Factor<'a> {
     w: &'a [f64],
@@ -210,13 +210,13 @@ fn multiply(
     ld: usize,
     (row, col): (usize, usize),
     (rows, cols): (usize, usize),
-    Factor { w, n, r }: Factor<'_>,
+    Factor { w, r, .. }: Factor<'_>,
     sign: f64,
 ) {
     let mut y = DMatrixViewMut::from_slice_with_strides_mut(&mut columns[row..], rows, cols, 1, ld);
-    // W[row.., :] (rows × r) and W[col.., :]ᵀ (r × cols), both views into column-major W.
-    let a = DMatrixView::from_slice_with_strides(&w[row..], rows, r, 1, n);
-    let b = DMatrixView::from_slice_with_strides(&w[col..], r, cols, n, 1);
+    // W[row.., :] (rows × r) and W[col.., :]ᵀ (r × cols), both views into row-major W.
+    let a = DMatrixView::from_slice_with_strides(&w[row * r..], rows, r, r, 1);
+    let b = DMatrixView::from_slice(&w[col * r..(col + cols) * r], r, cols);
     gemm_accumulate(&mut y, sign, &a, &b);
 }
 
@@ -289,23 +289,23 @@ fn streaming(data: &mut [f64], ld: usize, Factor { w, n, r }: Factor<'_>, sign: 
             match r {
                 1 => {
                     let a0 = w[j];
-                    for (c, &x0) in column.iter_mut().zip(&w[..n]) {
+                    for (c, &x0) in column.iter_mut().zip(w) {
                         *c += sign * (x0 * a0);
                     }
                 }
                 2 => {
-                    let (a0, a1) = (w[j], w[n + j]);
-                    let (w0, w1) = (&w[..n], &w[n..2 * n]);
-                    for ((c, &x0), &x1) in column.iter_mut().zip(w0).zip(w1) {
+                    let (a0, a1) = (w[2 * j], w[2 * j + 1]);
+                    for (c, wi) in column.iter_mut().zip(w.chunks_exact(2)) {
                         // Same expression for (i, j) and (j, i): products commute, sum in k order.
-                        *c += sign * (x0 * a0 + x1 * a1);
+                        *c += sign * (wi[0] * a0 + wi[1] * a1);
                     }
                 }
                 _ => {
-                    for (i, c) in column.iter_mut().enumerate() {
-                        let mut sum = w[i] * w[j];
+                    let wj = &w[j * r..(j + 1) * r];
+                    for (c, wi) in column.iter_mut().zip(w.chunks_exact(r)) {
+                        let mut sum = wi[0] * wj[0];
                         for k in 1..r {
-                            sum += w[k * n + i] * w[k * n + j];
+                            sum += wi[k] * wj[k];
                         }
                         *c += sign * sum;
                     }

@@ -53,10 +53,9 @@ pub(crate) struct Coefficients<'a> {
     pub ldc: usize,
 }
 
-/// Computes the factors of all rows into `w`, column-major n × 2m (`w[(2u + t) * n + i] =
-/// W_u[i, t]`, m = `accepted.len()`), and adds the mean update to `mean` (length n). `p0` is
-/// the covariance buffer (leading dimension `ld`, exactly symmetric, so row i of P₀ is read
-/// down column i).
+/// Computes the factors of all rows into `w_rows` (`w_rows[i * 2m + 2u + t] = W_u[i, t]`, m =
+/// `accepted.len()`) and adds the mean update to `mean` (length n). `p0` is the covariance
+/// buffer (leading dimension `ld`, exactly symmetric, so row i of P₀ is read down column i).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     p0: &[f64],
@@ -65,22 +64,14 @@ pub(crate) fn solve(
     coefficients: Coefficients<'_>,
     w_scale: f64,
     mean: &mut [f64],
-    w: &mut [f64],
+    w_rows: &mut [f64],
 ) {
     let n = mean.len();
     let r = 2 * accepted.len();
-    if n == 0 || r == 0 || w.len() != n * r {
+    if n == 0 || r == 0 || w_rows.len() != n * r {
         return;
     }
-    // Chunk c owns rows c·ROW_CHUNK.. of every column of W: one segment per column.
-    let chunks = n.div_ceil(ROW_CHUNK);
-    let mut segments: Vec<Vec<&mut [f64]>> = (0..chunks).map(|_| Vec::with_capacity(r)).collect();
-    for column in w.chunks_exact_mut(n) {
-        for (list, segment) in segments.iter_mut().zip(column.chunks_mut(ROW_CHUNK)) {
-            list.push(segment);
-        }
-    }
-    let work = |(chunk, (w_chunk, x)): (usize, (&mut Vec<&mut [f64]>, &mut [f64]))| {
+    let work = |(chunk, (w_chunk, x)): (usize, (&mut [f64], &mut [f64]))| {
         // A work buffer per thread, kept across frames (a fresh one would be page-faulted in).
         LOCAL.with_borrow_mut(|local| {
             solve_chunk(
@@ -97,14 +88,17 @@ pub(crate) fn solve(
         });
     };
     if n < PARALLEL_MIN_N {
-        segments.iter_mut().zip(mean.chunks_mut(ROW_CHUNK)).enumerate().for_each(work);
+        w_rows.chunks_mut(ROW_CHUNK * r).zip(mean.chunks_mut(ROW_CHUNK)).enumerate().for_each(work);
     } else {
-        segments.par_iter_mut().zip(mean.par_chunks_mut(ROW_CHUNK)).enumerate().for_each(work);
+        w_rows
+            .par_chunks_mut(ROW_CHUNK * r)
+            .zip(mean.par_chunks_mut(ROW_CHUNK))
+            .enumerate()
+            .for_each(work);
     }
 }
 
-/// Rows `i0 .. i0 + x.len()`, written into `w_chunk` (one segment per column of W); `local` is
-/// a work buffer (every entry read is written first).
+/// Rows `i0 .. i0 + x.len()`; `local` is a work buffer (every entry read is written first).
 #[allow(clippy::too_many_arguments)]
 fn solve_chunk(
     p0: &[f64],
@@ -114,7 +108,7 @@ fn solve_chunk(
     w_scale: f64,
     i0: usize,
     x: &mut [f64],
-    w_chunk: &mut [&mut [f64]],
+    w_chunk: &mut [f64],
     local: &mut Vec<f64>,
 ) {
     let rows = x.len();
@@ -173,7 +167,10 @@ fn solve_chunk(
         }
         u0 = u1;
     }
-    for (out, column) in w_chunk.iter_mut().zip(local.chunks_exact(rows)) {
-        out.copy_from_slice(column);
+    // Transpose into the row-major output.
+    for (i, out) in w_chunk.chunks_exact_mut(r).enumerate() {
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = local[k * rows + i];
+        }
     }
 }
