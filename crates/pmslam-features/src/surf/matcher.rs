@@ -66,7 +66,7 @@ pub struct Matcher {
 
 /// Squared Euclidean distance, accumulated in 8 independent lanes so the compiler can keep
 /// the sum in SIMD registers (a single running sum would force sequential adds).
-#[inline]
+#[inline(always)]
 #[must_use]
 pub fn squared_distance(a: &[f32; DESCRIPTOR_LEN], b: &[f32; DESCRIPTOR_LEN]) -> f32 {
     let mut acc = [0.0f32; 8];
@@ -97,48 +97,71 @@ impl Matcher {
 
     /// Matches every query descriptor to its nearest train descriptor and keeps those that
     /// pass the configured tests, ordered by query index.
+    ///
+    /// One pass over the pairs, without a distance matrix: the queries go in fixed blocks of
+    /// [`QUERIES_PER_TASK`] on rayon's pool, each keeping its rows' best and second-best and,
+    /// for the mutual check, its own best query per train descriptor, merged in block order.
+    /// With the Laplacian check each query only visits the train descriptors of its sign (an
+    /// excluded pair never changed a best). Ties go to the lowest index as in a plain scan,
+    /// and the result does not depend on the number of threads.
     #[must_use]
     pub fn match_descriptors(&self, query: &[Descriptor], train: &[Descriptor]) -> Vec<Match> {
         let (nq, nt) = (query.len(), train.len());
         if nq == 0 || nt == 0 {
             return Vec::new();
         }
-        let check = self.params.check_laplacian;
-        // Squared distances, row per query; an excluded pair is +inf.
-        let mut d2 = vec![f32::INFINITY; nq * nt];
-        d2.par_chunks_mut(nt).zip(query.par_iter()).for_each(|(row, q)| {
-            for (out, t) in row.iter_mut().zip(train) {
-                if !check || q.laplacian_positive == t.laplacian_positive {
-                    *out = squared_distance(&q.values, &t.values);
-                }
+        // The train descriptors each query visits, in index order: by sign, or all.
+        let (mut by_sign, mut all) = ([Vec::new(), Vec::new()], Vec::new());
+        if self.params.check_laplacian {
+            for (j, t) in train.iter().enumerate() {
+                by_sign[usize::from(t.laplacian_positive)].push((j, &t.values));
             }
-        });
-        let best_query_of_train: Vec<usize> = if self.params.mutual {
-            let mut best = vec![(f32::INFINITY, usize::MAX); nt];
-            for (i, row) in d2.chunks_exact(nt).enumerate() {
-                for (b, &v) in best.iter_mut().zip(row) {
-                    if v < b.0 {
-                        *b = (v, i);
-                    }
-                }
-            }
-            best.into_iter().map(|(_, i)| i).collect()
         } else {
-            Vec::new()
+            all = train.iter().enumerate().map(|(j, t)| (j, &t.values)).collect();
+        }
+        let candidates = |q: &Descriptor| -> &[(usize, &[f32; DESCRIPTOR_LEN])] {
+            if self.params.check_laplacian {
+                &by_sign[usize::from(q.laplacian_positive)]
+            } else {
+                &all
+            }
         };
+        let mutual = self.params.mutual;
+        let blocks: Vec<Block> = query
+            .par_chunks(QUERIES_PER_TASK)
+            .enumerate()
+            .map(|(b, chunk)| {
+                let mut block = Block {
+                    rows: Vec::with_capacity(chunk.len()),
+                    columns: if mutual {
+                        vec![(f32::INFINITY, usize::MAX); nt]
+                    } else {
+                        Vec::new()
+                    },
+                };
+                let i0 = b * QUERIES_PER_TASK;
+                for (di, q) in chunk.iter().enumerate() {
+                    let row = scan(&q.values, candidates(q), i0 + di, &mut block.columns);
+                    block.rows.push(row);
+                }
+                block
+            })
+            .collect();
+        let mut best_query_of_train =
+            vec![(f32::INFINITY, usize::MAX); if mutual { nt } else { 0 }];
+        for block in &blocks {
+            for (best, &c) in best_query_of_train.iter_mut().zip(&block.columns) {
+                // Blocks in query order, strict <: the lowest query index keeps a tie.
+                if c.0 < best.0 {
+                    *best = c;
+                }
+            }
+        }
         let ratio2 = self.params.ratio.map(|r| r * r);
         let max2 = self.params.max_distance.map(|d| d * d);
-        d2.par_chunks(nt)
-            .enumerate()
-            .filter_map(|(i, row)| {
-                let (mut b1, mut b2, mut j1) = (f32::INFINITY, f32::INFINITY, usize::MAX);
-                for (j, &v) in row.iter().enumerate() {
-                    if v < b1 {
-                        (b2, b1, j1) = (b1, v, j);
-                    } else if v < b2 {
-                        b2 = v;
-                    }
-                }
+        let rows = blocks.iter().flat_map(|b| &b.rows);
+        rows.enumerate()
+            .filter_map(|(i, &(b1, b2, j1))| {
                 if !b1.is_finite() {
                     return None;
                 }
@@ -153,13 +176,78 @@ impl Matcher {
                 {
                     return None;
                 }
-                if self.params.mutual && best_query_of_train[j1] != i {
+                if mutual && best_query_of_train[j1].1 != i {
                     return None;
                 }
                 Some(Match { query: i, train: j1, distance: b1.sqrt() })
             })
             .collect()
     }
+}
+
+/// Queries per parallel task of [`Matcher::match_descriptors`] (fixed: the blocks, hence the
+/// merge order, do not depend on the thread count).
+pub const QUERIES_PER_TASK: usize = 32;
+
+/// One block's results: per query `(best, second best, index of the best)` (squared
+/// distances), and per train descriptor the block's `(best squared distance, query)`.
+struct Block {
+    rows: Vec<(f32, f32, usize)>,
+    columns: Vec<(f32, usize)>,
+}
+
+/// One query against its candidates: `(best, second best, best's train index)`, updating
+/// `columns` (empty when the mutual check is off) with query `i`'s distances.
+fn scan(
+    q: &[f32; DESCRIPTOR_LEN],
+    candidates: &[(usize, &[f32; DESCRIPTOR_LEN])],
+    i: usize,
+    columns: &mut [(f32, usize)],
+) -> (f32, f32, usize) {
+    if super::simd::avx2() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 was detected at run time (`simd::avx2()`).
+        #[allow(unsafe_code)]
+        return unsafe { scan_avx2(q, candidates, i, columns) };
+    }
+    scan_body(q, candidates, i, columns)
+}
+
+/// [`scan_body`] compiled for AVX2 (the distance's eight lanes are one vector): the same
+/// operations in the same order, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scan_avx2(
+    q: &[f32; DESCRIPTOR_LEN],
+    candidates: &[(usize, &[f32; DESCRIPTOR_LEN])],
+    i: usize,
+    columns: &mut [(f32, usize)],
+) -> (f32, f32, usize) {
+    scan_body(q, candidates, i, columns)
+}
+
+#[inline(always)]
+fn scan_body(
+    q: &[f32; DESCRIPTOR_LEN],
+    candidates: &[(usize, &[f32; DESCRIPTOR_LEN])],
+    i: usize,
+    columns: &mut [(f32, usize)],
+) -> (f32, f32, usize) {
+    let (mut b1, mut b2, mut j1) = (f32::INFINITY, f32::INFINITY, usize::MAX);
+    for &(j, t) in candidates {
+        let v = squared_distance(q, t);
+        if v < b1 {
+            (b2, b1, j1) = (b1, v, j);
+        } else if v < b2 {
+            b2 = v;
+        }
+        if let Some(c) = columns.get_mut(j)
+            && v < c.0
+        {
+            *c = (v, i);
+        }
+    }
+    (b1, b2, j1)
 }
 
 #[cfg(test)]
@@ -247,6 +335,88 @@ mod tests {
                 .iter().map(|m| (m.query, m.train)).collect();
             // Random distances have no near-ties at the 1e-6 level, so f32 and f64 agree.
             prop_assert_eq!(got, reference(&p, &q, &t));
+        }
+    }
+
+    /// The matcher as it was before the one-pass scan: the whole distance matrix, column
+    /// minima for the mutual check, then the rows. The one-pass scan must agree bit for bit.
+    fn dense(p: &MatcherParams, query: &[Descriptor], train: &[Descriptor]) -> Vec<Match> {
+        let (nq, nt) = (query.len(), train.len());
+        if nq == 0 || nt == 0 {
+            return Vec::new();
+        }
+        let mut d2 = vec![f32::INFINITY; nq * nt];
+        for (row, q) in d2.chunks_mut(nt).zip(query) {
+            for (out, t) in row.iter_mut().zip(train) {
+                if !p.check_laplacian || q.laplacian_positive == t.laplacian_positive {
+                    *out = squared_distance(&q.values, &t.values);
+                }
+            }
+        }
+        let mut best = vec![(f32::INFINITY, usize::MAX); nt];
+        for (i, row) in d2.chunks_exact(nt).enumerate() {
+            for (b, &v) in best.iter_mut().zip(row) {
+                if v < b.0 {
+                    *b = (v, i);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for (i, row) in d2.chunks(nt).enumerate() {
+            let (mut b1, mut b2, mut j1) = (f32::INFINITY, f32::INFINITY, usize::MAX);
+            for (j, &v) in row.iter().enumerate() {
+                if v < b1 {
+                    (b2, b1, j1) = (b1, v, j);
+                } else if v < b2 {
+                    b2 = v;
+                }
+            }
+            let ratio_fails = p.ratio.is_some_and(|r| b2.is_finite() && b1 >= r * r * b2);
+            let far = p.max_distance.is_some_and(|m| b1 >= m * m);
+            if b1.is_finite() && !ratio_fails && !far && (!p.mutual || best[j1].1 == i) {
+                out.push(Match { query: i, train: j1, distance: b1.sqrt() });
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_one_pass_scan_equals_the_distance_matrix_bit_for_bit() {
+        // Several query blocks, duplicated descriptors (exact ties between train indices and
+        // between queries), every combination of the checks, on 1 and 2 threads.
+        // Queries in threes (a block of 32 splits some threes): ties between query blocks.
+        let q: Vec<_> = (0..150u64).map(|k| desc(k / 3, k % 5 < 2)).collect();
+        let t: Vec<_> = (0..170u64)
+            .map(|k| match k % 4 {
+                // Exact copies of queries (ties), near copies (clear matches), random ones.
+                0 | 1 if k < 150 => q[(k - k % 4) as usize],
+                2 if k < 150 => {
+                    let mut d = q[k as usize];
+                    d.values[(k % 64) as usize] += 0.05;
+                    d
+                }
+                _ => desc(k + 1000, k % 2 == 0),
+            })
+            .collect();
+        let pools = [1, 2].map(|n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap());
+        for check_laplacian in [false, true] {
+            for mutual in [false, true] {
+                for ratio in [None, Some(0.8)] {
+                    let p =
+                        MatcherParams { check_laplacian, max_distance: Some(1.3), ratio, mutual };
+                    let m = Matcher::new(p.clone()).unwrap();
+                    let want = dense(&p, &q, &t);
+                    assert!(!want.is_empty());
+                    for pool in &pools {
+                        let got = pool.install(|| m.match_descriptors(&q, &t));
+                        assert_eq!(got.len(), want.len(), "{p:?}");
+                        for (g, w) in got.iter().zip(&want) {
+                            assert_eq!((g.query, g.train), (w.query, w.train), "{p:?}");
+                            assert_eq!(g.distance.to_bits(), w.distance.to_bits());
+                        }
+                    }
+                }
+            }
         }
     }
 
