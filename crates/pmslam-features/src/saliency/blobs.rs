@@ -282,7 +282,8 @@ pub(crate) struct BlobScratch {
     stack: Vec<u32>,
     pixels: Vec<u32>,
     mser: MserScratch,
-    fill: Fill,
+    /// One per half of the stable regions.
+    fill: [Fill; 2],
 }
 
 /// Scratch of one stable region's flood fill.
@@ -291,7 +292,11 @@ struct Fill {
     labels: Vec<u32>,
     stack: Vec<u32>,
     pixels: Vec<u32>,
+    blobs: Vec<Blob>,
 }
+
+/// Stable regions below which their blobs are computed on the calling thread.
+const PAR_MIN_REGIONS: usize = 64;
 
 /// Blobs of `map` (pyramid level `level`, so a map pixel is `2^level` full-resolution pixels
 /// wide); `intensity` is the input at the same level; `full` the full-resolution size.
@@ -456,12 +461,43 @@ fn extract_stable(
             statistics(map, intensity, &mut f.pixels, t, params.centroid, step, half, area, full);
         (blob.descriptor.intensity_std >= params.min_intensity_std).then_some(blob)
     };
-    // Sequential: per-task label planes cost as much as the statistics save (measured).
-    let f = &mut s.fill;
-    f.labels.clear();
-    f.labels.resize(w * h, 0);
-    let mut blobs: Vec<Blob> =
-        regions.iter().enumerate().filter_map(|(k, r)| blob_of(f, k, r)).collect();
+    // Two halves of the regions (by area) on two rayon tasks, each with its own label
+    // plane; the blobs in region order either way.
+    let [fa, fb] = &mut s.fill;
+    for f in [&mut *fa, &mut *fb] {
+        f.labels.clear();
+        f.labels.resize(w * h, 0);
+        f.blobs.clear();
+    }
+    let total: u64 = regions.iter().map(|r| u64::from(r.area)).sum();
+    let mut acc = 0u64;
+    let cut = if parallel && regions.len() >= PAR_MIN_REGIONS {
+        regions
+            .iter()
+            .position(|r| {
+                acc += u64::from(r.area);
+                2 * acc >= total
+            })
+            .map_or(regions.len(), |k| k + 1)
+    } else {
+        regions.len()
+    };
+    let run = |f: &mut Fill, start: usize, part: &[Region]| {
+        for (k, r) in part.iter().enumerate() {
+            if let Some(b) = blob_of(f, start + k, r) {
+                f.blobs.push(b);
+            }
+        }
+    };
+    let (ra, rb) = regions.split_at(cut);
+    if cut < regions.len() {
+        rayon::join(|| run(fa, 0, ra), || run(fb, cut, rb));
+    } else {
+        run(fa, 0, ra);
+    }
+    let mut blobs: Vec<Blob> = Vec::with_capacity(fa.blobs.len() + fb.blobs.len());
+    blobs.extend_from_slice(&fa.blobs);
+    blobs.extend_from_slice(&fb.blobs);
     sort_blobs(&mut blobs, params);
     blobs
 }

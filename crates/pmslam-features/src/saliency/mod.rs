@@ -60,7 +60,7 @@ use rayon::prelude::*;
 pub use blobs::{Blob, BlobDescriptor, BlobParams, CentroidWeight, Threshold};
 pub use normalise::MapNormalisation;
 pub use normalise::{ContrastEqualisation, LOCAL_MAX_THRESHOLD};
-use normalise::{equalisation_lut, normalise};
+use normalise::{Norm, equalisation_lut, normalisation, normalise};
 use plane::{Axis, Gabor, GaborScratch, Plane, atrous, centre_surround, reduce, upsample};
 
 use crate::knn::{KnnParams, KnnTracker, Prediction};
@@ -623,9 +623,29 @@ impl Saliency {
                 self.jobs.iter_mut().for_each(task);
             }
         }
-        // Across-scale addition in a fixed order (the same with and without threads).
-        for c in &mut self.conspicuity {
-            c.reset(map_w, map_h);
+        // Across-scale addition in a fixed order per pixel (rows on rayon's pool: the same
+        // bits with and without threads).
+        let channel = |src: Source| match src {
+            Source::Intensity => 0,
+            Source::Orientation(_) => 1,
+            Source::RedGreen | Source::BlueYellow => 2,
+        };
+        for (ci, c) in self.conspicuity.iter_mut().enumerate() {
+            c.resize(map_w, map_h);
+            let jobs = &self.jobs;
+            let sum_rows = |y: usize, row: &mut [f32]| {
+                row.fill(0.0);
+                if ci == 1 {
+                    return;
+                }
+                for job in jobs.iter().filter(|j| channel(j.source) == ci) {
+                    let src = &job.out.data[y * row.len()..(y + 1) * row.len()];
+                    for (d, s) in row.iter_mut().zip(src) {
+                        *d += s;
+                    }
+                }
+            };
+            plane::for_rows(par, &mut c.data, map_w, sum_rows);
         }
         for angle in 0..if orientation { ORIENTATIONS_DEG.len() } else { 0 } {
             self.angle_sum.reset(map_w, map_h);
@@ -635,27 +655,29 @@ impl Saliency {
             normalise(&mut self.angle_sum, 0.0, self.params.normalisation);
             add(&mut self.conspicuity[1], &self.angle_sum);
         }
-        for job in &self.jobs {
-            match job.source {
-                Source::Intensity => add(&mut self.conspicuity[0], &job.out),
-                Source::RedGreen | Source::BlueYellow => add(&mut self.conspicuity[2], &job.out),
-                Source::Orientation(_) => {}
-            }
-        }
         let w = &self.params.weights;
         let weights = [w.intensity, w.orientation, if colour { w.colour } else { 0.0 }];
         let total: f32 = weights.iter().sum();
-        self.map.reset(map_w, map_h);
-        for (c, &wt) in self.conspicuity.iter_mut().zip(&weights) {
+        // The map: the weighted sum of the normalised conspicuity maps, in channel order.
+        let mut terms: Vec<(&Plane, f32, Norm)> = Vec::with_capacity(3);
+        for (c, &wt) in self.conspicuity.iter().zip(&weights) {
             if wt == 0.0 {
                 continue;
             }
-            normalise(c, 0.0, self.params.normalisation);
-            let k = wt / total;
-            for (m, v) in self.map.data.iter_mut().zip(&c.data) {
-                *m += k * v;
-            }
+            let max = plane::max(par, c);
+            let norm = normalisation(par, c, max, 0.0, self.params.normalisation);
+            terms.push((c, wt / total, norm));
         }
+        self.map.resize(map_w, map_h);
+        plane::for_rows(par, &mut self.map.data, map_w, |y, row| {
+            row.fill(0.0);
+            for &(c, k, norm) in &terms {
+                let src = &c.data[y * row.len()..(y + 1) * row.len()];
+                for (m, &v) in row.iter_mut().zip(src) {
+                    *m += k * norm.apply(v);
+                }
+            }
+        });
         self.has_map = true;
     }
 
@@ -857,6 +879,39 @@ mod tests {
             .unwrap()
             .detect(&img2);
         assert_eq!(again, fresh);
+    }
+
+    #[test]
+    fn every_parallel_pass_is_bit_identical_on_a_frame_of_many_regions() {
+        // 512 x 512: a 128 x 128 map (row-parallel passes), thousands of tree nodes (the
+        // halved selection) and hundreds of stable regions (the halved blob statistics).
+        // Rocks of many sizes and brightnesses on a 21 x 21 grid, on a rippled ground.
+        let hash = |i: u32, j: u32| (i.wrapping_mul(2_654_435_761) ^ j.wrapping_mul(40_503)) >> 7;
+        let img = GrayImage::from_fn(512, 512, |x, y| {
+            let (i, j) = (x / 24, y / 24);
+            let r = 2.0 + (hash(i, j) % 9) as f32;
+            let (cx, cy) = (i as f32 * 24.0 + 12.0, j as f32 * 24.0 + 12.0);
+            let (xf, yf) = (x as f32, y as f32);
+            let v = if (xf - cx).powi(2) + (yf - cy).powi(2) < r * r {
+                120.0 + (hash(j, i) % 120) as f32
+            } else {
+                70.0 + 10.0 * (xf * 0.3).sin() * (yf * 0.23).cos()
+            };
+            image::Luma([v as u8])
+        });
+        for base in [SaliencyParams::default(), SaliencyParams::planetary()] {
+            let mut seq =
+                Saliency::new(SaliencyParams { parallel: false, ..base.clone() }).unwrap();
+            let mut par = Saliency::new(base).unwrap();
+            let a = seq.detect(&img);
+            for threads in [2, 3] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let b = pool.install(|| par.detect(&img));
+                assert!(a.len() > 64, "{}", a.len());
+                assert_eq!(a, b, "{threads} threads");
+                assert_eq!(seq.map().unwrap().values, par.map().unwrap().values);
+            }
+        }
     }
 
     #[test]

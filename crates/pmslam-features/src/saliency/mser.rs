@@ -7,8 +7,6 @@
 //! `(|R(l - Δ)| - |R(l)|) / |R(l)|` and a region is maximally stable when its variation is
 //! below its parent's and not above any child's (VLFeat's definition).
 
-use rayon::prelude::*;
-
 use super::plane::Plane;
 
 /// Quantisation levels of the map (level 0, below `max / LEVELS`, is background).
@@ -58,8 +56,11 @@ pub(crate) struct MserScratch {
     rank: Vec<u32>,
     nodes: Vec<Node>,
     var: Vec<f32>,
-    child_min: Vec<f32>,
     keep: Vec<bool>,
+    /// Per half of the nodes: the parents its nodes make unstable.
+    unstable: [Vec<bool>; 2],
+    /// Per half of the nodes: its candidates of the disjoint pick, sorted.
+    cand: [Vec<u128>; 2],
     blocked: Vec<bool>,
     inside: Vec<bool>,
     jump: Vec<u32>,
@@ -464,6 +465,10 @@ const PAR_MIN_NODES: usize = 4096;
 fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     let nodes = &s.nodes;
     let m = nodes.len();
+    // Every pass below is cut into two halves of the nodes, on two rayon tasks when
+    // `parallel` (each node's values are its own: the same bits on any split).
+    let par = parallel && m >= PAR_MIN_NODES;
+    let mid = m / 2;
     // Variation: R(l - delta) is the highest ancestor whose level is >= l - delta (or the
     // root of the tree when no ancestor reaches that low).
     let var_of = |i: usize| -> f32 {
@@ -481,63 +486,122 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     };
     s.var.clear();
     s.var.resize(m, f32::INFINITY);
-    if parallel && m >= PAR_MIN_NODES {
-        s.var.par_iter_mut().enumerate().for_each(|(i, v)| *v = var_of(i));
-    } else {
-        for (i, v) in s.var.iter_mut().enumerate() {
-            *v = var_of(i);
-        }
+    {
+        let (va, vb) = s.var.split_at_mut(mid);
+        let fill = |start: usize, vs: &mut [f32]| {
+            for (k, v) in vs.iter_mut().enumerate() {
+                *v = var_of(start + k);
+            }
+        };
+        two(par, || fill(0, va), || fill(mid, vb));
     }
-    s.child_min.clear();
-    s.child_min.resize(m, f32::INFINITY);
-    for i in 0..m {
-        let up = real_parent(nodes, i);
-        if up != NONE {
-            s.child_min[up as usize] = s.child_min[up as usize].min(s.var[i]);
-        }
-    }
+    // A region is stable when its variation is below its parent's and not above any child's:
+    // each half marks the parents its nodes make unstable in its own flags.
+    let var = &s.var;
     s.keep.clear();
     s.keep.resize(m, false);
-    for i in 0..m {
-        let up = real_parent(nodes, i);
-        let v = s.var[i];
-        let stable = v <= s.child_min[i] && (up == NONE || v < s.var[up as usize]);
-        s.keep[i] = stable
-            && v <= p.max_variation
-            && nodes[i].area >= p.min_area
-            && nodes[i].area <= p.max_area;
+    let [ua, ub] = &mut s.unstable;
+    for u in [&mut *ua, &mut *ub] {
+        u.clear();
+        u.resize(m, false);
+    }
+    {
+        let (ka, kb) = s.keep.split_at_mut(mid);
+        let local = |start: usize, ks: &mut [bool], unstable: &mut [bool]| {
+            for (k, kp) in ks.iter_mut().enumerate() {
+                let i = start + k;
+                let (up, v) = (real_parent(nodes, i), var[i]);
+                let below = up == NONE || v < var[up as usize];
+                if up != NONE && below {
+                    unstable[up as usize] = true;
+                }
+                *kp = below
+                    && v <= p.max_variation
+                    && nodes[i].area >= p.min_area
+                    && nodes[i].area <= p.max_area;
+            }
+        };
+        two(par, || local(0, ka, ua), || local(mid, kb, ub));
+    }
+    // Kept: stable and in range; with disjoint regions and no duplicate removal, each half
+    // also collects and sorts its candidates for the greedy pick.
+    let early = p.disjoint && p.min_diversity <= 0.0;
+    {
+        let (ka, kb) = s.keep.split_at_mut(mid);
+        let [ca, cb] = &mut s.cand;
+        let (ua, ub) = (&s.unstable[0], &s.unstable[1]);
+        let finish = |start: usize, ks: &mut [bool], cand: &mut Vec<u128>| {
+            cand.clear();
+            for (k, kp) in ks.iter_mut().enumerate() {
+                let i = start + k;
+                *kp = *kp && !ua[i] && !ub[i];
+                if early && *kp {
+                    cand.push(candidate_key(nodes, var, i));
+                }
+            }
+            cand.sort_unstable();
+        };
+        two(par, || finish(0, ka, ca), || finish(mid, kb, cb));
     }
     // Duplicates: a kept region whose nearest kept ancestor is barely larger; the one with
     // the larger variation goes (children come before parents in `nodes`). None when
     // min_diversity is 0.
     // jump[i]: an ancestor of i with no kept node strictly between (nodes only ever leave
     // the kept set, so the shortcuts stay valid).
-    s.jump.clear();
-    s.jump.extend(nodes.iter().map(|n| n.parent));
-    for i in (0..m).filter(|_| p.min_diversity > 0.0) {
-        while s.keep[i] {
-            let a = nearest_kept(&mut s.jump, &s.keep, i);
-            if a == NONE {
-                break;
-            }
-            let (ai, aa) = (nodes[i].area as f32, nodes[a as usize].area as f32);
-            if (aa - ai) / aa >= p.min_diversity {
-                break;
-            }
-            if s.var[i] <= s.var[a as usize] {
-                s.keep[a as usize] = false;
-            } else {
-                s.keep[i] = false;
+    if p.min_diversity > 0.0 {
+        s.jump.clear();
+        s.jump.extend(nodes.iter().map(|n| n.parent));
+        for i in 0..m {
+            while s.keep[i] {
+                let a = nearest_kept(&mut s.jump, &s.keep, i);
+                if a == NONE {
+                    break;
+                }
+                let (ai, aa) = (nodes[i].area as f32, nodes[a as usize].area as f32);
+                if (aa - ai) / aa >= p.min_diversity {
+                    break;
+                }
+                if s.var[i] <= s.var[a as usize] {
+                    s.keep[a as usize] = false;
+                } else {
+                    s.keep[i] = false;
+                }
             }
         }
     }
     if p.disjoint {
-        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside);
+        if !early {
+            let cand = &mut s.cand[0];
+            cand.clear();
+            cand.extend((0..m).filter(|&i| s.keep[i]).map(|i| candidate_key(nodes, var, i)));
+            cand.sort_unstable();
+            s.cand[1].clear();
+        }
+        let [ca, cb] = &s.cand;
+        disjoint(nodes, ca, cb, &mut s.keep, &mut s.blocked, &mut s.inside);
     }
     (0..m)
         .filter(|&i| s.keep[i])
         .map(|i| Region { seed: nodes[i].seed, level: nodes[i].level, area: nodes[i].area })
         .collect()
+}
+
+/// `a()` and `b()`, on two rayon tasks when `par`.
+fn two(par: bool, a: impl FnOnce() + Send, b: impl FnOnce() + Send) {
+    if par {
+        rayon::join(a, b);
+    } else {
+        a();
+        b();
+    }
+}
+
+/// The greedy pick's order of node `i`: variation (non-negative: its bits order like the
+/// values), then level (high first), then node, packed in one key.
+fn candidate_key(nodes: &[Node], var: &[f32], i: usize) -> u128 {
+    (u128::from(var[i].to_bits()) << 64)
+        | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
+        | i as u128
 }
 
 /// Of nested kept regions, only the most stable (smallest variation; ties: the higher level,
@@ -555,22 +619,33 @@ fn nearest_kept(jump: &mut [u32], keep: &[bool], i: usize) -> u32 {
 
 fn disjoint(
     nodes: &[Node],
-    var: &[f32],
+    cand_a: &[u128],
+    cand_b: &[u128],
     keep: &mut [bool],
     blocked: &mut Vec<bool>,
     inside: &mut Vec<bool>,
 ) {
-    // Variation (non-negative: its bits order like the values), then level (high first),
-    // then node, packed in one key.
-    let mut cand: Vec<u128> = (0..nodes.len())
-        .filter(|&i| keep[i])
-        .map(|i| {
-            (u128::from(var[i].to_bits()) << 64)
-                | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
-                | i as u128
-        })
-        .collect();
-    cand.sort_unstable();
+    // The candidates (`candidate_key`) in order: the merge of two sorted lists of distinct
+    // keys, the order of one sort of both.
+    let (mut ia, mut ib) = (0, 0);
+    let merged = std::iter::from_fn(|| {
+        let next = match (cand_a.get(ia), cand_b.get(ib)) {
+            (Some(&a), Some(&b)) if a < b => {
+                ia += 1;
+                a
+            }
+            (_, Some(&b)) => {
+                ib += 1;
+                b
+            }
+            (Some(&a), None) => {
+                ia += 1;
+                a
+            }
+            (None, None) => return None,
+        };
+        Some(next)
+    });
     keep.fill(false);
     // blocked[i]: i is an accepted region or one of its ancestors (an upward-closed set);
     // inside[i]: i is known to lie inside an accepted region.
@@ -578,7 +653,7 @@ fn disjoint(
     blocked.resize(nodes.len(), false);
     inside.clear();
     inside.resize(nodes.len(), false);
-    for key in cand {
+    for key in merged {
         let i = key as u32 as usize;
         if blocked[i] {
             continue;

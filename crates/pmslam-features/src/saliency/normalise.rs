@@ -1,5 +1,7 @@
 //! Itti's map normalisation operator `N(·)` and the contrast equalisation of the input.
 
+use rayon::prelude::*;
+
 use super::plane::Plane;
 
 /// Local maxima below this fraction of the map's maximum are ignored by `N(·)` (Walther and
@@ -13,20 +15,7 @@ pub const LOCAL_MAX_THRESHOLD: f32 = 0.1;
 /// suppressed. A map whose maximum is below `floor` (no contrast the input can carry) is set
 /// to zero, so that rounding noise is never amplified into features.
 pub(crate) fn normalise(map: &mut Plane, floor: f32, how: MapNormalisation) {
-    match how {
-        MapNormalisation::Itti => itti_normalise(map, floor),
-        MapNormalisation::Range => {
-            let max = map.max();
-            if !(max.is_finite() && max > floor) {
-                map.data.fill(0.0);
-                return;
-            }
-            let inv = 1.0 / max;
-            for v in &mut map.data {
-                *v *= inv;
-            }
-        }
-    }
+    normalisation(false, map, map.max(), floor, how).apply_to(map);
 }
 
 /// How feature and conspicuity maps are normalised before they are added.
@@ -40,61 +29,137 @@ pub enum MapNormalisation {
     Range,
 }
 
+#[cfg(test)]
 pub(crate) fn itti_normalise(map: &mut Plane, floor: f32) {
-    let max = map.max();
-    if !(max.is_finite() && max > floor) {
-        map.data.fill(0.0);
-        return;
+    let n = normalisation(false, map, map.max(), floor, MapNormalisation::Itti);
+    n.apply_to(map);
+}
+
+/// `N(·)` of a map as the per-pixel function it applies (see [`normalisation`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Norm {
+    /// A map without contrast: every pixel becomes 0.
+    Zero,
+    /// `v * inv` ([`MapNormalisation::Range`]).
+    Scale(f32),
+    /// `(v * inv) * gain` (Itti): the values of the two in-place passes, bit for bit.
+    ScaleGain(f32, f32),
+}
+
+impl Norm {
+    #[inline]
+    pub(crate) fn apply(self, v: f32) -> f32 {
+        match self {
+            Norm::Zero => 0.0,
+            Norm::Scale(inv) => v * inv,
+            Norm::ScaleGain(inv, gain) => (v * inv) * gain,
+        }
     }
-    let inv = 1.0 / max;
-    for v in &mut map.data {
-        *v *= inv;
-    }
-    let (mut sum, mut count) = (0.0f64, 0usize);
-    for_each_local_max(map, LOCAL_MAX_THRESHOLD, |v| {
-        sum += f64::from(v);
-        count += 1;
-    });
-    // The global maximum (value 1) is one of the local maxima; leave it out of the mean.
-    let mean_others = if count > 1 { ((sum - 1.0) / (count - 1) as f64) as f32 } else { 0.0 };
-    let gain = (1.0 - mean_others).powi(2);
-    for v in &mut map.data {
-        *v *= gain;
+
+    fn apply_to(self, map: &mut Plane) {
+        match self {
+            Norm::Zero => map.data.fill(0.0),
+            Norm::Scale(inv) => map.data.iter_mut().for_each(|v| *v *= inv),
+            Norm::ScaleGain(inv, gain) => map.data.iter_mut().for_each(|v| *v = (*v * inv) * gain),
+        }
     }
 }
 
-/// Calls `f(v)` for every pixel `>= threshold` that no 8-neighbour exceeds.
-fn for_each_local_max(map: &Plane, threshold: f32, mut f: impl FnMut(f32)) {
+/// Rows per task of the parallel local-maximum search.
+const PAR_ROWS: usize = 32;
+
+/// `N(·)` of `map` (whose maximum is `max`, `Plane::max`) as a function of the pixel value,
+/// without changing the map; with `parallel`, the local maxima of bands of rows are found
+/// on rayon's pool and summed in row-major order (the same sum as one pass).
+pub(crate) fn normalisation(
+    parallel: bool,
+    map: &Plane,
+    max: f32,
+    floor: f32,
+    how: MapNormalisation,
+) -> Norm {
+    if !(max.is_finite() && max > floor) {
+        return Norm::Zero;
+    }
+    let inv = 1.0 / max;
+    if how == MapNormalisation::Range {
+        return Norm::Scale(inv);
+    }
+    let (mut sum, mut count) = (0.0f64, 0usize);
+    if parallel && map.h >= 2 * PAR_ROWS {
+        let bands: Vec<Vec<f32>> = (0..map.h.div_ceil(PAR_ROWS))
+            .into_par_iter()
+            .map(|b| {
+                let mut out = Vec::new();
+                let (y0, y1) = (b * PAR_ROWS, ((b + 1) * PAR_ROWS).min(map.h));
+                local_maxima(map, inv, LOCAL_MAX_THRESHOLD, y0, y1, |v| out.push(v));
+                out
+            })
+            .collect();
+        for v in bands.iter().flatten() {
+            sum += f64::from(*v);
+            count += 1;
+        }
+    } else {
+        local_maxima(map, inv, LOCAL_MAX_THRESHOLD, 0, map.h, |v| {
+            sum += f64::from(v);
+            count += 1;
+        });
+    }
+    // The global maximum (value 1) is one of the local maxima; leave it out of the mean.
+    let mean_others = if count > 1 { ((sum - 1.0) / (count - 1) as f64) as f32 } else { 0.0 };
+    Norm::ScaleGain(inv, (1.0 - mean_others).powi(2))
+}
+
+/// Calls `f(v)`, in row-major order, for every pixel of rows `y0..y1` of the map scaled by
+/// `inv` (`v = map * inv`) that is `>= threshold` and that no 8-neighbour exceeds.
+fn local_maxima(
+    map: &Plane,
+    inv: f32,
+    threshold: f32,
+    y0: usize,
+    y1: usize,
+    mut f: impl FnMut(f32),
+) {
     let (w, h) = (map.w, map.h);
-    if w == 0 || h == 0 {
+    if w == 0 || y0 >= y1 {
         return;
     }
     let d = &map.data;
-    // Horizontal 3-max of every row (borders: the pixels that exist), so a pixel's 8-neighbour
-    // maximum is max(hmax above, hmax below, left, right): branch-free inner loops.
-    let mut hmax = vec![f32::NEG_INFINITY; w * h];
-    for y in 0..h {
-        let (row, out) = (&d[y * w..(y + 1) * w], &mut hmax[y * w..(y + 1) * w]);
+    // Scaling by `inv > 0` is monotone, so the largest scaled 8-neighbour is the scaled
+    // largest one: the maxima are found on the map itself. The horizontal 3-max of the rows
+    // above and below (borders: the pixels that exist) makes a pixel's 8-neighbour maximum
+    // max(hmax above, hmax below, left, right): branch-free inner loops.
+    let hmax = |y: usize, out: &mut [f32]| {
+        if y >= h {
+            out.fill(f32::NEG_INFINITY);
+            return;
+        }
+        let row = &d[y * w..(y + 1) * w];
         for x in 0..w {
             let l = if x > 0 { row[x - 1] } else { f32::NEG_INFINITY };
             let r = if x + 1 < w { row[x + 1] } else { f32::NEG_INFINITY };
             out[x] = l.max(row[x]).max(r);
         }
-    }
-    let none = vec![f32::NEG_INFINITY; w];
-    for y in 0..h {
+    };
+    let (mut up, mut mid, mut down) = (vec![0.0f32; w], vec![0.0f32; w], vec![0.0f32; w]);
+    // `y0 - 1` wraps to a row past the end when y0 is 0: no row above.
+    hmax(y0.wrapping_sub(1), &mut up);
+    hmax(y0, &mut mid);
+    for y in y0..y1 {
+        hmax(y + 1, &mut down);
         let row = &d[y * w..(y + 1) * w];
-        let up = if y > 0 { &hmax[(y - 1) * w..y * w] } else { &none[..] };
-        let down = if y + 1 < h { &hmax[(y + 1) * w..(y + 2) * w] } else { &none[..] };
         for x in 0..w {
-            let v = row[x];
             let l = if x > 0 { row[x - 1] } else { f32::NEG_INFINITY };
             let r = if x + 1 < w { row[x + 1] } else { f32::NEG_INFINITY };
             let m = up[x].max(down[x]).max(l).max(r);
-            if v >= threshold && v >= m {
+            let v = row[x] * inv;
+            if v >= threshold && v >= m * inv {
                 f(v);
             }
         }
+        std::mem::swap(&mut up, &mut mid);
+        std::mem::swap(&mut mid, &mut down);
     }
 }
 

@@ -61,6 +61,19 @@ impl Plane {
     }
 }
 
+/// The largest value of `p` (0 for an empty or negative plane, as [`Plane::max`]), in
+/// chunks on rayon's pool when `parallel` (a maximum does not depend on the order).
+pub(crate) fn max(parallel: bool, p: &Plane) -> f32 {
+    if parallel && p.data.len() >= PAR_MIN_PIXELS {
+        p.data
+            .par_chunks(p.data.len().div_ceil(4))
+            .map(|c| c.iter().copied().fold(0.0f32, f32::max))
+            .reduce(|| 0.0, f32::max)
+    } else {
+        p.max()
+    }
+}
+
 /// Runs `f(y, row)` on every `w`-long row of `data`, on rayon's pool when `parallel`.
 pub(crate) fn for_rows<F>(parallel: bool, data: &mut [f32], w: usize, f: F)
 where
