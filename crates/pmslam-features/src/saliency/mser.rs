@@ -41,6 +41,10 @@ struct Band {
     min_px: Vec<u32>,
     /// Per band pixel: its node (NONE at level 0).
     pixel_node: Vec<u32>,
+    /// Per node: its real node (itself unless it is an alias).
+    link: Vec<u32>,
+    /// Per real node: the smallest pixel of its subtree.
+    sub_min: Vec<u32>,
 }
 
 /// Scratch of [`stable_regions`].
@@ -48,13 +52,29 @@ struct Band {
 pub(crate) struct MserScratch {
     pub q: Vec<u16>,
     bands: [Band; 2],
-    /// The joined tree before it is put in canonical order.
+    /// The joined tree (the bands' nodes, the bottom band's after the top's).
     joined: Vec<Node>,
     own: Vec<u32>,
     min_px: Vec<u32>,
     link: Vec<u32>,
+    /// Joined nodes whose subtree the seam join changed: (node, band parent, band area).
+    dirty: Vec<(u32, u32, u32)>,
+    is_dirty: Vec<bool>,
+    walked: Vec<bool>,
+    /// Nodes the seam join made part of another node of their level.
+    seam_alias: Vec<u32>,
+    area_acc: Vec<u32>,
+    min_acc: Vec<u32>,
+    reps: Vec<u32>,
     rank: Vec<u32>,
+    /// The joined tree in canonical order (with the duplicate removal only).
     nodes: Vec<Node>,
+    sel: SelectScratch,
+}
+
+/// Scratch of [`select`].
+#[derive(Debug, Clone, Default)]
+struct SelectScratch {
     var: Vec<f32>,
     keep: Vec<bool>,
     /// Per half of the nodes: the parents its nodes make unstable.
@@ -112,8 +132,11 @@ const MIN_BAND_ROWS: usize = 16;
 /// quantised map afterwards. Maps of 32 rows or more are cut into two bands of rows whose
 /// trees are built apart (on two rayon tasks when `parallel`) and joined along the seam
 /// (Wilkinson et al., "Concurrent computation of attribute filters on shared memory parallel
-/// machines", PAMI 2008); the joined tree is put in a canonical order, so the regions do not
-/// depend on the split or the threads.
+/// machines", PAMI 2008). Each band's tree is finished on its own task (same-level merges
+/// resolved, areas, smallest pixels); the seam join records the nodes whose subtrees it
+/// changed and only those are recomputed. The selection runs on the joined tree as it is
+/// (the duplicate removal, whose result depends on the visiting order, on the tree put in a
+/// canonical order), so the regions do not depend on the split or the threads.
 pub(crate) fn stable_regions(
     map: &Plane,
     max: f32,
@@ -138,15 +161,19 @@ fn regions_split_at(
     quantise(map, max, &mut s.q);
     let q = &s.q;
     let [top, bottom] = &mut s.bands;
-    if parallel && mid < h {
-        rayon::join(|| build_band(q, w, 0, mid, top), || build_band(q, w, mid, h, bottom));
+    let par = parallel && mid < h;
+    two(par, || build_band(q, w, 0, mid, top), || build_band(q, w, mid, h, bottom));
+    assemble(s, par);
+    join_seam(s, w, mid, h);
+    if p.min_diversity > 0.0 {
+        // The duplicate removal visits the nodes in an order that can change the result:
+        // the canonical one.
+        canonical(s, true);
+        select(p, &s.nodes, &[], &mut s.sel, parallel)
     } else {
-        build_band(q, w, 0, mid, top);
-        build_band(q, w, mid, h, bottom);
+        joined_areas(s);
+        select(p, &s.joined, &s.link, &mut s.sel, parallel)
     }
-    join_bands(s, w, mid, h);
-    canonical(s, p.min_diversity > 0.0);
-    select(p, s, parallel)
 }
 
 /// The component tree of rows `y0..y1` alone (pixel indices of the whole map).
@@ -262,6 +289,31 @@ fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
             b.min_px[node as usize] = b.min_px[node as usize].min((off + i) as u32);
         }
     }
+    // Same-level merges resolved: a real node's parent is a real node, an alias's link its
+    // real node. (An alias owns no pixel: pixels take their root's node at the end of their
+    // level, after the level's merges.)
+    let real = |nodes: &[Node], mut i: u32| {
+        while i != NONE && nodes[i as usize].alias {
+            i = nodes[i as usize].parent;
+        }
+        i
+    };
+    b.link.clear();
+    b.link.extend((0..b.nodes.len() as u32).map(|i| real(&b.nodes, i)));
+    for i in 0..b.nodes.len() {
+        if !b.nodes[i].alias {
+            b.nodes[i].parent = real(&b.nodes, b.nodes[i].parent);
+        }
+    }
+    // The smallest pixel of each real node's subtree (a parent, of a lower level, is made
+    // after its children: one pass in node order).
+    b.sub_min.clone_from(&b.min_px);
+    for i in 0..b.nodes.len() {
+        let up = b.nodes[i].parent;
+        if !b.nodes[i].alias && up != NONE {
+            b.sub_min[up as usize] = b.sub_min[up as usize].min(b.sub_min[i]);
+        }
+    }
 }
 
 /// The representative of node `i` (itself unless it was merged into a node of its level).
@@ -275,31 +327,71 @@ fn canon(link: &mut [u32], mut i: u32) -> u32 {
 }
 
 /// The bands' trees as one (`s.joined`, `s.own`, `s.min_px`, `s.link`): the bottom band's
-/// nodes follow the top's, and the two are joined at every 8-connected pair across the seam
-/// between rows `mid - 1` and `mid`.
-fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
+/// nodes follow the top's (each band copied on its own task when `parallel`); a real node's
+/// seed is the smallest pixel of its band subtree.
+fn assemble(s: &mut MserScratch, parallel: bool) {
     let [top, bottom] = &s.bands;
-    let nt = top.nodes.len() as u32;
+    let (nt, nb) = (top.nodes.len(), bottom.nodes.len());
+    let m = nt + nb;
+    let fit = |v: &mut Vec<u32>| {
+        v.clear();
+        v.resize(m, 0);
+    };
+    fit(&mut s.own);
+    fit(&mut s.min_px);
+    fit(&mut s.link);
+    let filler = Node { level: 0, area: 0, parent: NONE, seed: NONE, alias: false };
     s.joined.clear();
-    s.joined.extend(top.nodes.iter().copied());
-    s.joined.extend(bottom.nodes.iter().map(|n| Node {
-        parent: if n.parent == NONE { NONE } else { n.parent + nt },
-        seed: n.seed + (mid * w) as u32,
-        ..*n
-    }));
-    s.own.clear();
-    s.own.extend(top.own.iter().chain(&bottom.own).copied());
-    s.min_px.clear();
-    s.min_px.extend(top.min_px.iter().chain(&bottom.min_px).copied());
-    // Same-level merges inside a band are links; a node's parent is read through them.
-    s.link.clear();
-    s.link.extend(
-        s.joined.iter().enumerate().map(|(i, n)| if n.alias { n.parent } else { i as u32 }),
-    );
+    s.joined.resize(m, filler);
+    let (jt, jb) = s.joined.split_at_mut(nt);
+    let (ot, ob) = s.own.split_at_mut(nt);
+    let (mt, mb) = s.min_px.split_at_mut(nt);
+    let (lt, lb) = s.link.split_at_mut(nt);
+    let copy = |b: &Band,
+                off: u32,
+                nodes: &mut [Node],
+                own: &mut [u32],
+                min_px: &mut [u32],
+                link: &mut [u32]| {
+        let shift = |i: u32| if i == NONE { NONE } else { i + off };
+        for (k, n) in b.nodes.iter().enumerate() {
+            nodes[k] = Node { parent: shift(n.parent), seed: b.sub_min[k], ..*n };
+        }
+        own.copy_from_slice(&b.own);
+        min_px.copy_from_slice(&b.min_px);
+        for (l, &bl) in link.iter_mut().zip(&b.link) {
+            *l = shift(bl);
+        }
+    };
+    two(parallel, || copy(top, 0, jt, ot, mt, lt), || copy(bottom, nt as u32, jb, ob, mb, lb));
+}
+
+/// Joins the two bands' trees at every 8-connected pair across the seam between rows
+/// `mid - 1` and `mid` (Wilkinson's merge), recording in `s.dirty` every node whose subtree
+/// changed (the nodes on the merged chains and their ancestors) and in `s.seam_alias` the
+/// nodes merged into another of their level.
+fn join_seam(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
+    s.dirty.clear();
+    s.seam_alias.clear();
+    let m = s.joined.len();
+    s.is_dirty.clear();
+    s.is_dirty.resize(m, false);
+    s.walked.clear();
+    s.walked.resize(m, false);
     if mid == 0 || mid >= h {
         return;
     }
+    let [top, bottom] = &s.bands;
+    let nt = top.nodes.len() as u32;
     let (nodes, link) = (&mut s.joined, &mut s.link);
+    let (dirty, is_dirty, walked) = (&mut s.dirty, &mut s.is_dirty, &mut s.walked);
+    let mut mark = |nodes: &[Node], i: u32| {
+        if !is_dirty[i as usize] {
+            is_dirty[i as usize] = true;
+            let n = &nodes[i as usize];
+            dirty.push((i, n.parent, n.area));
+        }
+    };
     let up_row = &top.pixel_node[(mid - 1) * w..mid * w];
     let down_row = &bottom.pixel_node[..w];
     for (x, &a) in up_row.iter().enumerate() {
@@ -323,6 +415,8 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
                 if xn == yn {
                     break;
                 }
+                mark(nodes, xn);
+                mark(nodes, yn);
                 let pz = nodes[xn as usize].parent;
                 let z = if pz == NONE { NONE } else { canon(link, pz) };
                 if z != NONE && nodes[z as usize].level >= nodes[yn as usize].level {
@@ -333,12 +427,69 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
                     // One component at this level: xn becomes part of yn.
                     link[xn as usize] = yn;
                     nodes[xn as usize].alias = true;
+                    s.seam_alias.push(xn);
                 } else {
                     nodes[xn as usize].parent = yn;
                 }
                 xn = yn;
                 yn = z;
             }
+            // Above the merged chain every ancestor's subtree grew.
+            let mut t = canon(link, xn);
+            while !walked[t as usize] {
+                walked[t as usize] = true;
+                mark(nodes, t);
+                let pz = nodes[t as usize].parent;
+                if pz == NONE {
+                    break;
+                }
+                t = canon(link, pz);
+            }
+        }
+    }
+}
+
+/// After [`join_seam`]: every seam alias links straight to its real node, and the areas of
+/// the changed nodes are those of the joined tree (the others keep their band's areas).
+fn joined_areas(s: &mut MserScratch) {
+    for k in 0..s.seam_alias.len() {
+        let i = s.seam_alias[k];
+        let c = canon(&mut s.link, i);
+        s.link[i as usize] = c;
+    }
+    let (nodes, link) = (&mut s.joined, &s.link);
+    let rep = |i: u32| if nodes[i as usize].alias { link[i as usize] } else { i };
+    // area(X) = sum over X's members M (the band nodes merged into X) of M's band area less
+    // the band areas of M's band children that changed, plus the joined areas of X's
+    // children that changed (children first: by level, high first).
+    // The smallest pixel likewise (without the subtraction: the joined subtree holds the
+    // members' band subtrees).
+    s.area_acc.clear();
+    s.area_acc.resize(nodes.len(), 0);
+    s.min_acc.clear();
+    s.min_acc.resize(nodes.len(), NONE);
+    s.reps.clear();
+    for &(i, band_parent, band_area) in &s.dirty {
+        let x = rep(i);
+        if x == i {
+            s.reps.push(x);
+        }
+        s.min_acc[x as usize] = s.min_acc[x as usize].min(nodes[i as usize].seed);
+        s.area_acc[x as usize] = s.area_acc[x as usize].wrapping_add(band_area);
+        if band_parent != NONE {
+            let p = rep(band_parent);
+            s.area_acc[p as usize] = s.area_acc[p as usize].wrapping_sub(band_area);
+        }
+    }
+    s.reps.sort_unstable_by_key(|&x| (LEVELS as u16 - 1 - nodes[x as usize].level, x));
+    for &x in &s.reps {
+        let (area, seed) = (s.area_acc[x as usize], s.min_acc[x as usize]);
+        (nodes[x as usize].area, nodes[x as usize].seed) = (area, seed);
+        let pz = nodes[x as usize].parent;
+        if pz != NONE {
+            let p = if nodes[pz as usize].alias { link[pz as usize] } else { pz };
+            s.area_acc[p as usize] = s.area_acc[p as usize].wrapping_add(area);
+            s.min_acc[p as usize] = s.min_acc[p as usize].min(seed);
         }
     }
 }
@@ -454,16 +605,26 @@ fn touch(nodes: &mut Vec<Node>, current: u32, level: u16, seed: u32) -> u32 {
     m
 }
 
-/// The parent of node `i` of the canonical tree (which has no alias nodes).
-fn real_parent(nodes: &[Node], i: usize) -> u32 {
-    nodes[i].parent
+/// The real parent of real node `i`: its parent, or the node its parent was merged into
+/// (`link` holds the real node of every alias; the canonical tree has none).
+#[inline]
+fn real_parent(nodes: &[Node], link: &[u32], i: usize) -> u32 {
+    let up = nodes[i].parent;
+    if up != NONE && nodes[up as usize].alias { link[up as usize] } else { up }
 }
 
 /// Nodes per task below which the variations are computed on the calling thread.
 const PAR_MIN_NODES: usize = 4096;
 
-fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
-    let nodes = &s.nodes;
+/// The kept regions of a tree (alias nodes skipped; any order of the nodes), by level
+/// (high first), then node. The duplicate removal needs children before parents.
+fn select(
+    p: &MserParams,
+    nodes: &[Node],
+    link: &[u32],
+    s: &mut SelectScratch,
+    parallel: bool,
+) -> Vec<Region> {
     let m = nodes.len();
     // Every pass below is cut into two halves of the nodes, on two rayon tasks when
     // `parallel` (each node's values are its own: the same bits on any split).
@@ -472,10 +633,13 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     // Variation: R(l - delta) is the highest ancestor whose level is >= l - delta (or the
     // root of the tree when no ancestor reaches that low).
     let var_of = |i: usize| -> f32 {
+        if nodes[i].alias {
+            return f32::INFINITY;
+        }
         let target = i32::from(nodes[i].level) - i32::from(p.delta);
         let mut a = i as u32;
         loop {
-            let up = real_parent(nodes, a as usize);
+            let up = real_parent(nodes, link, a as usize);
             if up == NONE || i32::from(nodes[up as usize].level) < target {
                 break;
             }
@@ -510,7 +674,11 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
         let local = |start: usize, ks: &mut [bool], unstable: &mut [bool]| {
             for (k, kp) in ks.iter_mut().enumerate() {
                 let i = start + k;
-                let (up, v) = (real_parent(nodes, i), var[i]);
+                if nodes[i].alias {
+                    *kp = false;
+                    continue;
+                }
+                let (up, v) = (real_parent(nodes, link, i), var[i]);
                 let below = up == NONE || v < var[up as usize];
                 if up != NONE && below {
                     unstable[up as usize] = true;
@@ -550,7 +718,7 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
     // the kept set, so the shortcuts stay valid).
     if p.min_diversity > 0.0 {
         s.jump.clear();
-        s.jump.extend(nodes.iter().map(|n| n.parent));
+        s.jump.extend((0..m).map(|i| real_parent(nodes, link, i)));
         for i in 0..m {
             while s.keep[i] {
                 let a = nearest_kept(&mut s.jump, &s.keep, i);
@@ -578,11 +746,18 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
             s.cand[1].clear();
         }
         let [ca, cb] = &s.cand;
-        disjoint(nodes, ca, cb, &mut s.keep, &mut s.blocked, &mut s.inside);
+        disjoint(nodes, link, ca, cb, &mut s.keep, &mut s.blocked, &mut s.inside);
     }
-    (0..m)
+    let mut kept: Vec<u64> = (0..m)
         .filter(|&i| s.keep[i])
-        .map(|i| Region { seed: nodes[i].seed, level: nodes[i].level, area: nodes[i].area })
+        .map(|i| (u64::from(LEVELS as u16 - 1 - nodes[i].level) << 32) | i as u64)
+        .collect();
+    kept.sort_unstable();
+    kept.into_iter()
+        .map(|k| {
+            let n = &nodes[k as u32 as usize];
+            Region { seed: n.seed, level: n.level, area: n.area }
+        })
         .collect()
 }
 
@@ -619,6 +794,7 @@ fn nearest_kept(jump: &mut [u32], keep: &[bool], i: usize) -> u32 {
 
 fn disjoint(
     nodes: &[Node],
+    link: &[u32],
     cand_a: &[u128],
     cand_b: &[u128],
     keep: &mut [bool],
@@ -660,16 +836,16 @@ fn disjoint(
         }
         // The first blocked ancestor: if it is not accepted itself, it holds an accepted
         // region in another branch, so none of its ancestors is accepted (they are disjoint).
-        let mut a = real_parent(nodes, i);
+        let mut a = real_parent(nodes, link, i);
         while a != NONE && !blocked[a as usize] && !inside[a as usize] {
-            a = real_parent(nodes, a as usize);
+            a = real_parent(nodes, link, a as usize);
         }
         if a != NONE && (keep[a as usize] || inside[a as usize]) {
             // Inside an accepted region: so is the path up to it.
             let mut b = i as u32;
             while b != a && !inside[b as usize] {
                 inside[b as usize] = true;
-                b = real_parent(nodes, b as usize);
+                b = real_parent(nodes, link, b as usize);
             }
             continue;
         }
@@ -677,7 +853,7 @@ fn disjoint(
         let mut a = i as u32;
         while a != NONE && !blocked[a as usize] {
             blocked[a as usize] = true;
-            a = real_parent(nodes, a as usize);
+            a = real_parent(nodes, link, a as usize);
         }
     }
 }
