@@ -313,7 +313,7 @@ pub(crate) fn extract(
     parallel: bool,
 ) -> Vec<Blob> {
     let (w, h) = (map.w, map.h);
-    let max = map.max();
+    let max = super::plane::max(parallel, map);
     if w == 0 || h == 0 || !(max.is_finite() && max > 0.0) || intensity.w != w || intensity.h != h {
         return Vec::new();
     }
@@ -432,6 +432,14 @@ fn extract_stable(
         ..mp
     };
     let regions = stable_regions(map, max, &mp, &mut s.mser, parallel);
+    // Each half's label plane is cleared here (the fills then hit the cache; stamps kept
+    // over calls instead of the clearing measured slower).
+    let [fa, fb] = &mut s.fill;
+    for f in [&mut *fa, &mut *fb] {
+        f.labels.clear();
+        f.labels.resize(w * h, 0);
+        f.blobs.clear();
+    }
     let q = &s.mser.q;
     // One region's blob: flood fill of {q >= level} from its seed (labels hold the region's
     // number, unique in this call), then its statistics.
@@ -463,12 +471,6 @@ fn extract_stable(
     };
     // Two halves of the regions (by area) on two rayon tasks, each with its own label
     // plane; the blobs in region order either way.
-    let [fa, fb] = &mut s.fill;
-    for f in [&mut *fa, &mut *fb] {
-        f.labels.clear();
-        f.labels.resize(w * h, 0);
-        f.blobs.clear();
-    }
     let total: u64 = regions.iter().map(|r| u64::from(r.area)).sum();
     let mut acc = 0u64;
     let cut = if parallel && regions.len() >= PAR_MIN_REGIONS {

@@ -7,6 +7,8 @@
 //! `(|R(l - Δ)| - |R(l)|) / |R(l)|` and a region is maximally stable when its variation is
 //! below its parent's and not above any child's (VLFeat's definition).
 
+use rayon::prelude::*;
+
 use super::plane::Plane;
 
 /// Quantisation levels of the map (level 0, below `max / LEVELS`, is background).
@@ -84,6 +86,12 @@ struct SelectScratch {
     blocked: Vec<bool>,
     inside: Vec<bool>,
     jump: Vec<u32>,
+    /// Per band: what its pick leaves to the joined tree's.
+    picks: [BandPicks; 2],
+    /// Per region taken in a band: the root of its unchanged subtree.
+    root_of: Vec<u32>,
+    /// Per unchanged subtree root: its regions are taken.
+    virt: Vec<bool>,
 }
 
 /// A selected region: a pixel of it and its level; the region is the 8-connected component
@@ -119,11 +127,28 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 }
 
 /// The map's level of each pixel (`floor(v / max * LEVELS)`, clamped); `q` has the map's size.
-pub(crate) fn quantise(map: &Plane, max: f32, q: &mut Vec<u16>) {
+/// With `parallel`, in chunks on rayon's pool (each pixel's own value: the same bits).
+pub(crate) fn quantise(map: &Plane, max: f32, q: &mut Vec<u16>, parallel: bool) {
     let k = LEVELS as f32 / max;
+    let level = |v: f32| ((v * k) as usize).min(LEVELS - 1) as u16;
     q.clear();
-    q.extend(map.data.iter().map(|&v| ((v * k) as usize).min(LEVELS - 1) as u16));
+    q.resize(map.data.len(), 0);
+    if parallel && q.len() >= PAR_MIN_PIXELS {
+        let chunk = q.len().div_ceil(2);
+        q.par_chunks_mut(chunk).zip(map.data.par_chunks(chunk)).for_each(|(q, v)| {
+            for (q, &v) in q.iter_mut().zip(v) {
+                *q = level(v);
+            }
+        });
+    } else {
+        for (q, &v) in q.iter_mut().zip(&map.data) {
+            *q = level(v);
+        }
+    }
 }
+
+/// Pixels below which the quantisation runs on the calling thread.
+const PAR_MIN_PIXELS: usize = 8192;
 
 /// Rows per band below which the map is not split.
 const MIN_BAND_ROWS: usize = 16;
@@ -158,7 +183,7 @@ fn regions_split_at(
     mid: usize,
 ) -> Vec<Region> {
     let (w, h) = (map.w, map.h);
-    quantise(map, max, &mut s.q);
+    quantise(map, max, &mut s.q, parallel);
     let q = &s.q;
     let [top, bottom] = &mut s.bands;
     let par = parallel && mid < h;
@@ -169,10 +194,11 @@ fn regions_split_at(
         // The duplicate removal visits the nodes in an order that can change the result:
         // the canonical one.
         canonical(s, true);
-        select(p, &s.nodes, &[], &mut s.sel, parallel)
+        select(p, &s.nodes, &[], None, &mut s.sel, parallel)
     } else {
         joined_areas(s);
-        select(p, &s.joined, &s.link, &mut s.sel, parallel)
+        let bands = Bands { top: s.bands[0].nodes.len(), dirty: &s.is_dirty };
+        select(p, &s.joined, &s.link, Some(bands), &mut s.sel, parallel)
     }
 }
 
@@ -622,6 +648,7 @@ fn select(
     p: &MserParams,
     nodes: &[Node],
     link: &[u32],
+    bands: Option<Bands<'_>>,
     s: &mut SelectScratch,
     parallel: bool,
 ) -> Vec<Region> {
@@ -629,7 +656,8 @@ fn select(
     // Every pass below is cut into two halves of the nodes, on two rayon tasks when
     // `parallel` (each node's values are its own: the same bits on any split).
     let par = parallel && m >= PAR_MIN_NODES;
-    let mid = m / 2;
+    // On the joined tree the halves are the bands.
+    let mid = bands.map_or(m / 2, |b| b.top);
     // Variation: R(l - delta) is the highest ancestor whose level is >= l - delta (or the
     // root of the tree when no ancestor reaches that low).
     let var_of = |i: usize| -> f32 {
@@ -694,11 +722,29 @@ fn select(
     // Kept: stable and in range; with disjoint regions and no duplicate removal, each half
     // also collects and sorts its candidates for the greedy pick.
     let early = p.disjoint && p.min_diversity <= 0.0;
+    // With the bands known, each band also runs the disjoint pick on its unchanged nodes
+    // (`band_pick`); the changed ones are left to one pick over the joined tree.
+    let banded = bands.filter(|_| early);
+    for v in [&mut s.blocked, &mut s.inside, &mut s.virt] {
+        v.clear();
+        v.resize(if banded.is_some() { m } else { 0 }, false);
+    }
+    s.root_of.clear();
+    s.root_of.resize(if banded.is_some() { m } else { 0 }, NONE);
     {
         let (ka, kb) = s.keep.split_at_mut(mid);
         let [ca, cb] = &mut s.cand;
+        let [pa, pb] = &mut s.picks;
         let (ua, ub) = (&s.unstable[0], &s.unstable[1]);
-        let finish = |start: usize, ks: &mut [bool], cand: &mut Vec<u128>| {
+        let cut = if banded.is_some() { mid } else { 0 };
+        let (bla, blb) = s.blocked.split_at_mut(cut);
+        let (ina, inb) = s.inside.split_at_mut(cut);
+        let (ra, rb) = s.root_of.split_at_mut(cut);
+        let finish = |start: usize,
+                      ks: &mut [bool],
+                      cand: &mut Vec<u128>,
+                      picks: &mut BandPicks,
+                      band: BandArrays<'_>| {
             cand.clear();
             for (k, kp) in ks.iter_mut().enumerate() {
                 let i = start + k;
@@ -708,8 +754,16 @@ fn select(
                 }
             }
             cand.sort_unstable();
+            if let Some(b) = banded {
+                ks.fill(false);
+                band_pick(nodes, link, b.dirty, start, cand, ks, band, picks);
+            }
         };
-        two(par, || finish(0, ka, ca), || finish(mid, kb, cb));
+        two(
+            par,
+            || finish(0, ka, ca, pa, BandArrays { blocked: bla, inside: ina, root_of: ra }),
+            || finish(mid, kb, cb, pb, BandArrays { blocked: blb, inside: inb, root_of: rb }),
+        );
     }
     // Duplicates: a kept region whose nearest kept ancestor is barely larger; the one with
     // the larger variation goes (children come before parents in `nodes`). None when
@@ -745,8 +799,12 @@ fn select(
             cand.sort_unstable();
             s.cand[1].clear();
         }
-        let [ca, cb] = &s.cand;
-        disjoint(nodes, link, ca, cb, &mut s.keep, &mut s.blocked, &mut s.inside);
+        if banded.is_some() {
+            joined_pick(nodes, link, s);
+        } else {
+            let [ca, cb] = &s.cand;
+            disjoint(nodes, link, ca, cb, &mut s.keep, &mut s.blocked, &mut s.inside);
+        }
     }
     let mut kept: Vec<u64> = (0..m)
         .filter(|&i| s.keep[i])
@@ -759,6 +817,165 @@ fn select(
             Region { seed: n.seed, level: n.level, area: n.area }
         })
         .collect()
+}
+
+/// The bands of a joined tree: the top band's nodes come first; `dirty[i]`: the seam join
+/// changed node `i`'s subtree (every ancestor of such a node is one too).
+#[derive(Debug, Clone, Copy)]
+struct Bands<'a> {
+    top: usize,
+    dirty: &'a [bool],
+}
+
+/// One band's part of the pick's arrays (indexed from the band's first node).
+struct BandArrays<'a> {
+    blocked: &'a mut [bool],
+    inside: &'a mut [bool],
+    root_of: &'a mut [u32],
+}
+
+/// What a band's pick leaves to the pick over the joined tree.
+#[derive(Debug, Clone, Default)]
+struct BandPicks {
+    /// Candidates on changed nodes, in pick order.
+    dirty: Vec<u128>,
+    /// Per unchanged subtree (its root's parent changed, or it has none) in which a
+    /// region was taken: the key of the first one taken (the most stable), and the root.
+    first: Vec<(u128, u32)>,
+    /// The regions taken, in order.
+    taken: Vec<u32>,
+}
+
+/// The greedy disjoint pick of [`disjoint`] on one band's unchanged nodes (`start..` the
+/// band's nodes, `cand` its candidates in pick order; `keep` cleared), each unchanged subtree
+/// alone: no ancestor of an unchanged node is changed inside the subtree, so its pick is the
+/// one of the whole tree restricted to it, unless a changed ancestor is taken first. Whether
+/// it is, [`joined_pick`] decides with each subtree standing for its first region: a region
+/// taken in a subtree blocks the ancestors outside it exactly when the first one does (it
+/// comes first), and a taken ancestor rejects the subtree's regions that come after it, which
+/// are all of them when it comes before the first.
+#[allow(clippy::too_many_arguments, reason = "one private helper of `select`")]
+fn band_pick(
+    nodes: &[Node],
+    link: &[u32],
+    dirty: &[bool],
+    start: usize,
+    cand: &[u128],
+    keep: &mut [bool],
+    a: BandArrays<'_>,
+    picks: &mut BandPicks,
+) {
+    picks.dirty.clear();
+    picks.first.clear();
+    picks.taken.clear();
+    let BandArrays { blocked, inside, root_of } = a;
+    // An unchanged node's parent is in its band; NONE stands for "outside the subtree".
+    let up = |i: u32| {
+        let a = real_parent(nodes, link, i as usize);
+        if a == NONE || dirty[a as usize] { NONE } else { a }
+    };
+    let at = |i: u32| i as usize - start;
+    for &key in cand {
+        let i = key as u32;
+        if dirty[i as usize] {
+            picks.dirty.push(key);
+            continue;
+        }
+        if blocked[at(i)] {
+            continue;
+        }
+        let mut a = up(i);
+        while a != NONE && !blocked[at(a)] && !inside[at(a)] {
+            a = up(a);
+        }
+        if a != NONE && (keep[at(a)] || inside[at(a)]) {
+            let mut b = i;
+            while b != a && !inside[at(b)] {
+                inside[at(b)] = true;
+                b = up(b);
+            }
+            continue;
+        }
+        keep[at(i)] = true;
+        picks.taken.push(i);
+        // Block the ancestors; the first region taken in a subtree reaches its root.
+        let (mut a, mut last) = (i, i);
+        while a != NONE && !blocked[at(a)] {
+            blocked[at(a)] = true;
+            last = a;
+            a = up(a);
+        }
+        let root = if a == NONE {
+            picks.first.push((key, last));
+            last
+        } else {
+            root_of[at(a)]
+        };
+        let mut b = i;
+        while b != a {
+            root_of[at(b)] = root;
+            b = up(b);
+        }
+    }
+}
+
+/// The disjoint pick over the changed nodes, each unchanged subtree standing for its first
+/// region (see [`band_pick`]); then the regions of the subtrees whose first region is taken.
+fn joined_pick(nodes: &[Node], link: &[u32], s: &mut SelectScratch) {
+    let [pa, pb] = &s.picks;
+    // (key, node, whether the node is an unchanged subtree's root standing for it)
+    let mut order: Vec<(u128, u32, bool)> = Vec::new();
+    for picks in [pa, pb] {
+        order.extend(picks.dirty.iter().map(|&k| (k, k as u32, false)));
+        for &(key, root) in &picks.first {
+            if real_parent(nodes, link, root as usize) == NONE {
+                // A whole tree of one band: nothing outside it.
+                s.virt[root as usize] = true;
+            } else {
+                order.push((key, root, true));
+            }
+        }
+    }
+    order.sort_unstable_by_key(|e| e.0);
+    let (keep, blocked, inside) = (&mut s.keep, &mut s.blocked, &mut s.inside);
+    let up = |i: u32| real_parent(nodes, link, i as usize);
+    for (_, v, subtree) in order {
+        // A subtree stands as a leaf below its root's parent: never blocked, and its walks
+        // start at that parent.
+        if !subtree && blocked[v as usize] {
+            continue;
+        }
+        let from = if subtree { up(v) } else { v };
+        let mut a = up(v);
+        while a != NONE && !blocked[a as usize] && !inside[a as usize] {
+            a = up(a);
+        }
+        if a != NONE && (keep[a as usize] || inside[a as usize]) {
+            let mut b = from;
+            while b != a && !inside[b as usize] {
+                inside[b as usize] = true;
+                b = up(b);
+            }
+            continue;
+        }
+        if subtree {
+            s.virt[v as usize] = true;
+        } else {
+            keep[v as usize] = true;
+        }
+        let mut a = from;
+        while a != NONE && !blocked[a as usize] {
+            blocked[a as usize] = true;
+            a = up(a);
+        }
+    }
+    for picks in [pa, pb] {
+        for &i in &picks.taken {
+            if !s.virt[s.root_of[i as usize] as usize] {
+                keep[i as usize] = false;
+            }
+        }
+    }
 }
 
 /// `a()` and `b()`, on two rayon tasks when `par`.
@@ -1033,6 +1250,16 @@ mod tests {
                     taken.sort();
                     assert!(taken.len() < want.len(), "nested regions exist");
                     assert_eq!(got_d, taken, "disjoint: seed {seed}, delta {delta}");
+                    // The same pick with the bands split anywhere (each band's unchanged
+                    // subtrees picked on their own).
+                    for mid in [1, 7, 10, 19] {
+                        let pd = MserParams { disjoint: true, ..p };
+                        let d = regions_split_at(&map, max, &pd, &mut s, true, mid);
+                        let mut split_d: Vec<(u16, Vec<usize>)> =
+                            d.iter().map(|r| (r.level, pixels_of(&s.q, w, h, r))).collect();
+                        split_d.sort();
+                        assert_eq!(split_d, taken, "disjoint: seed {seed}, seam {mid}");
+                    }
                 } else {
                     // Diversity only removes regions, and no kept region nests in another
                     // kept one of almost the same area.
