@@ -432,14 +432,7 @@ fn extract_stable(
         ..mp
     };
     let regions = stable_regions(map, max, &mp, &mut s.mser, parallel);
-    // Each half's label plane is cleared here (the fills then hit the cache; stamps kept
-    // over calls instead of the clearing measured slower).
     let [fa, fb] = &mut s.fill;
-    for f in [&mut *fa, &mut *fb] {
-        f.labels.clear();
-        f.labels.resize(w * h, 0);
-        f.blobs.clear();
-    }
     let q = &s.mser.q;
     // One region's blob: flood fill of {q >= level} from its seed (labels hold the region's
     // number, unique in this call), then its statistics.
@@ -484,23 +477,43 @@ fn extract_stable(
     } else {
         regions.len()
     };
+    // Each task clears its label plane (the fills then hit the cache; stamps kept over
+    // calls instead measured slower) and sorts its blobs; the two sorted lists are merged.
     let run = |f: &mut Fill, start: usize, part: &[Region]| {
+        f.labels.clear();
+        f.labels.resize(w * h, 0);
+        f.blobs.clear();
         for (k, r) in part.iter().enumerate() {
             if let Some(b) = blob_of(f, start + k, r) {
                 f.blobs.push(b);
             }
         }
+        f.blobs.sort_by(blob_order);
     };
     let (ra, rb) = regions.split_at(cut);
     if cut < regions.len() {
         rayon::join(|| run(fa, 0, ra), || run(fb, cut, rb));
     } else {
         run(fa, 0, ra);
+        fb.blobs.clear();
     }
+    // A stable merge: the order of one stable sort of the blobs in region order.
     let mut blobs: Vec<Blob> = Vec::with_capacity(fa.blobs.len() + fb.blobs.len());
-    blobs.extend_from_slice(&fa.blobs);
-    blobs.extend_from_slice(&fb.blobs);
-    sort_blobs(&mut blobs, params);
+    let (mut ia, mut ib) = (0, 0);
+    while ia < fa.blobs.len() && ib < fb.blobs.len() {
+        if blob_order(&fb.blobs[ib], &fa.blobs[ia]).is_lt() {
+            blobs.push(fb.blobs[ib]);
+            ib += 1;
+        } else {
+            blobs.push(fa.blobs[ia]);
+            ia += 1;
+        }
+    }
+    blobs.extend_from_slice(&fa.blobs[ia..]);
+    blobs.extend_from_slice(&fb.blobs[ib..]);
+    if let Some(n) = params.max_blobs {
+        blobs.truncate(n);
+    }
     blobs
 }
 
@@ -510,16 +523,19 @@ const MIN_BAND_ROWS: usize = 32;
 /// Strongest first; position, then area, break ties, so the order does not depend on how
 /// the components were found.
 fn sort_blobs(blobs: &mut Vec<Blob>, params: &BlobParams) {
-    blobs.sort_by(|a, b| {
-        b.mean_saliency
-            .total_cmp(&a.mean_saliency)
-            .then(a.centroid[1].total_cmp(&b.centroid[1]))
-            .then(a.centroid[0].total_cmp(&b.centroid[0]))
-            .then(a.area_px.total_cmp(&b.area_px))
-    });
+    blobs.sort_by(blob_order);
     if let Some(n) = params.max_blobs {
         blobs.truncate(n);
     }
+}
+
+/// The order of [`sort_blobs`].
+fn blob_order(a: &Blob, b: &Blob) -> std::cmp::Ordering {
+    b.mean_saliency
+        .total_cmp(&a.mean_saliency)
+        .then(a.centroid[1].total_cmp(&b.centroid[1]))
+        .then(a.centroid[0].total_cmp(&b.centroid[0]))
+        .then(a.area_px.total_cmp(&b.area_px))
 }
 
 /// One band's components: labels of rows `y0..y1` (0 = background, else component + 1) and

@@ -631,13 +631,15 @@ impl Saliency {
             Source::RedGreen | Source::BlueYellow => 2,
         };
         for (ci, c) in self.conspicuity.iter_mut().enumerate() {
-            c.resize(map_w, map_h);
             let jobs = &self.jobs;
+            // Orientation is summed per angle below; a channel without maps is zero.
+            if ci == 1 || !jobs.iter().any(|j| channel(j.source) == ci) {
+                c.reset(map_w, map_h);
+                continue;
+            }
+            c.resize(map_w, map_h);
             let sum_rows = |y: usize, row: &mut [f32]| {
                 row.fill(0.0);
-                if ci == 1 {
-                    return;
-                }
                 for job in jobs.iter().filter(|j| channel(j.source) == ci) {
                     let src = &job.out.data[y * row.len()..(y + 1) * row.len()];
                     for (d, s) in row.iter_mut().zip(src) {

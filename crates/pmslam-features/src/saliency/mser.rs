@@ -7,8 +7,6 @@
 //! `(|R(l - Δ)| - |R(l)|) / |R(l)|` and a region is maximally stable when its variation is
 //! below its parent's and not above any child's (VLFeat's definition).
 
-use rayon::prelude::*;
-
 use super::plane::Plane;
 
 /// Quantisation levels of the map (level 0, below `max / LEVELS`, is background).
@@ -126,29 +124,13 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
-/// The map's level of each pixel (`floor(v / max * LEVELS)`, clamped); `q` has the map's size.
-/// With `parallel`, in chunks on rayon's pool (each pixel's own value: the same bits).
-pub(crate) fn quantise(map: &Plane, max: f32, q: &mut Vec<u16>, parallel: bool) {
+/// The map's level of each pixel of `v` (`floor(v / max * LEVELS)`, clamped) into `q`.
+fn quantise(v: &[f32], max: f32, q: &mut [u16]) {
     let k = LEVELS as f32 / max;
-    let level = |v: f32| ((v * k) as usize).min(LEVELS - 1) as u16;
-    q.clear();
-    q.resize(map.data.len(), 0);
-    if parallel && q.len() >= PAR_MIN_PIXELS {
-        let chunk = q.len().div_ceil(2);
-        q.par_chunks_mut(chunk).zip(map.data.par_chunks(chunk)).for_each(|(q, v)| {
-            for (q, &v) in q.iter_mut().zip(v) {
-                *q = level(v);
-            }
-        });
-    } else {
-        for (q, &v) in q.iter_mut().zip(&map.data) {
-            *q = level(v);
-        }
+    for (q, &v) in q.iter_mut().zip(v) {
+        *q = ((v * k) as usize).min(LEVELS - 1) as u16;
     }
 }
-
-/// Pixels below which the quantisation runs on the calling thread.
-const PAR_MIN_PIXELS: usize = 8192;
 
 /// Rows per band below which the map is not split.
 const MIN_BAND_ROWS: usize = 16;
@@ -183,11 +165,24 @@ fn regions_split_at(
     mid: usize,
 ) -> Vec<Region> {
     let (w, h) = (map.w, map.h);
-    quantise(map, max, &mut s.q, parallel);
-    let q = &s.q;
+    // Each band quantises its rows and builds its tree.
+    s.q.clear();
+    s.q.resize(w * h, 0);
+    let (qt, qb) = s.q.split_at_mut(mid * w);
+    let (vt, vb) = map.data.split_at(mid * w);
     let [top, bottom] = &mut s.bands;
     let par = parallel && mid < h;
-    two(par, || build_band(q, w, 0, mid, top), || build_band(q, w, mid, h, bottom));
+    two(
+        par,
+        || {
+            quantise(vt, max, qt);
+            build_band(qt, w, 0, mid, top);
+        },
+        || {
+            quantise(vb, max, qb);
+            build_band(qb, w, mid, h, bottom);
+        },
+    );
     assemble(s, par);
     join_seam(s, w, mid, h);
     if p.min_diversity > 0.0 {
@@ -202,11 +197,11 @@ fn regions_split_at(
     }
 }
 
-/// The component tree of rows `y0..y1` alone (pixel indices of the whole map).
+/// The component tree of rows `y0..y1` alone (`q` their levels; pixel indices of the whole
+/// map).
 fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
     let n = w * (y1 - y0);
     let off = y0 * w;
-    let q = &q[off..off + n];
     let h = y1 - y0;
     // Counting sort by level, high to low; pixel index ascending within a level.
     b.start.clear();
@@ -676,20 +671,12 @@ fn select(
         let (area, big) = (nodes[i].area as f32, nodes[a as usize].area as f32);
         (big - area) / area
     };
+    // A region is stable when its variation is below its parent's and not above any child's:
+    // each half computes its nodes' variations, last node first (a parent usually follows
+    // its children in the same half, else its variation is computed again: a function of
+    // the tree alone) and marks the parents its nodes make unstable in its own flags.
     s.var.clear();
     s.var.resize(m, f32::INFINITY);
-    {
-        let (va, vb) = s.var.split_at_mut(mid);
-        let fill = |start: usize, vs: &mut [f32]| {
-            for (k, v) in vs.iter_mut().enumerate() {
-                *v = var_of(start + k);
-            }
-        };
-        two(par, || fill(0, va), || fill(mid, vb));
-    }
-    // A region is stable when its variation is below its parent's and not above any child's:
-    // each half marks the parents its nodes make unstable in its own flags.
-    let var = &s.var;
     s.keep.clear();
     s.keep.resize(m, false);
     let [ua, ub] = &mut s.unstable;
@@ -699,26 +686,34 @@ fn select(
     }
     {
         let (ka, kb) = s.keep.split_at_mut(mid);
-        let local = |start: usize, ks: &mut [bool], unstable: &mut [bool]| {
-            for (k, kp) in ks.iter_mut().enumerate() {
+        let (va, vb) = s.var.split_at_mut(mid);
+        let local = |start: usize, ks: &mut [bool], vs: &mut [f32], unstable: &mut [bool]| {
+            for k in (0..ks.len()).rev() {
                 let i = start + k;
                 if nodes[i].alias {
-                    *kp = false;
+                    ks[k] = false;
                     continue;
                 }
-                let (up, v) = (real_parent(nodes, link, i), var[i]);
-                let below = up == NONE || v < var[up as usize];
+                let v = var_of(i);
+                vs[k] = v;
+                let up = real_parent(nodes, link, i);
+                let below = up == NONE || {
+                    let u = up as usize;
+                    let vu = if u > i && u < start + vs.len() { vs[u - start] } else { var_of(u) };
+                    v < vu
+                };
                 if up != NONE && below {
                     unstable[up as usize] = true;
                 }
-                *kp = below
+                ks[k] = below
                     && v <= p.max_variation
                     && nodes[i].area >= p.min_area
                     && nodes[i].area <= p.max_area;
             }
         };
-        two(par, || local(0, ka, ua), || local(mid, kb, ub));
+        two(par, || local(0, ka, va, ua), || local(mid, kb, vb, ub));
     }
+    let var = &s.var;
     // Kept: stable and in range; with disjoint regions and no duplicate removal, each half
     // also collects and sorts its candidates for the greedy pick.
     let early = p.disjoint && p.min_diversity <= 0.0;
