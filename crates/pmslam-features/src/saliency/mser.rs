@@ -801,17 +801,33 @@ fn select(
             disjoint(nodes, link, ca, cb, &mut s.keep, &mut s.blocked, &mut s.inside);
         }
     }
-    let mut kept: Vec<u64> = (0..m)
-        .filter(|&i| s.keep[i])
-        .map(|i| (u64::from(LEVELS as u16 - 1 - nodes[i].level) << 32) | i as u64)
-        .collect();
-    kept.sort_unstable();
-    kept.into_iter()
-        .map(|k| {
-            let n = &nodes[k as u32 as usize];
-            Region { seed: n.seed, level: n.level, area: n.area }
-        })
-        .collect()
+    // By level (high first), then node: a band's nodes are made level by level from the
+    // top (and the canonical tree is sorted), so the kept nodes of each band are in that
+    // order already; the two lists are merged.
+    let split = bands.map_or(m, |b| b.top);
+    let region = |i: usize| {
+        let n = &nodes[i];
+        Region { seed: n.seed, level: n.level, area: n.area }
+    };
+    let mut top = (0..split).filter(|&i| s.keep[i]).peekable();
+    let mut bottom = (split..m).filter(|&i| s.keep[i]).peekable();
+    let mut out = Vec::new();
+    loop {
+        let next = match (top.peek(), bottom.peek()) {
+            (Some(&a), Some(&b)) => {
+                if nodes[b].level > nodes[a].level {
+                    bottom.next()
+                } else {
+                    top.next()
+                }
+            }
+            (Some(_), None) => top.next(),
+            (None, Some(_)) => bottom.next(),
+            (None, None) => break,
+        };
+        out.extend(next.map(region));
+    }
+    out
 }
 
 /// The bands of a joined tree: the top band's nodes come first; `dirty[i]`: the seam join
