@@ -66,6 +66,9 @@ pub(crate) struct MserScratch {
     area_acc: Vec<u32>,
     min_acc: Vec<u32>,
     reps: Vec<u32>,
+    /// Per joined node: its variation in its band's tree, and the node that reads.
+    spec_var: Vec<f32>,
+    spec_top: Vec<u32>,
     rank: Vec<u32>,
     /// The joined tree in canonical order (with the duplicate removal only).
     nodes: Vec<Node>,
@@ -184,17 +187,42 @@ fn regions_split_at(
         },
     );
     assemble(s, par);
-    join_seam(s, w, mid, h);
+    let bands = std::mem::take(&mut s.bands);
     if p.min_diversity > 0.0 {
+        join_seam(s, &bands, w, mid, h);
+        s.bands = bands;
         // The duplicate removal visits the nodes in an order that can change the result:
         // the canonical one.
         canonical(s, true);
-        select(p, &s.nodes, &[], None, &mut s.sel, parallel)
-    } else {
-        joined_areas(s);
-        let bands = Bands { top: s.bands[0].nodes.len(), dirty: &s.is_dirty };
-        select(p, &s.joined, &s.link, Some(bands), &mut s.sel, parallel)
+        return select(p, &s.nodes, &[], None, &mut s.sel, parallel);
     }
+    // While the seam is joined (serial), another task computes every node's variation in
+    // its band's tree: the joined tree's wherever the seam changed none of the nodes the
+    // variation reads.
+    let m = s.joined.len();
+    let (mut spec_var, mut spec_top) =
+        (std::mem::take(&mut s.spec_var), std::mem::take(&mut s.spec_top));
+    spec_var.clear();
+    spec_var.resize(m, f32::INFINITY);
+    spec_top.clear();
+    spec_top.resize(m, NONE);
+    two(
+        par,
+        || {
+            join_seam(s, &bands, w, mid, h);
+            joined_areas(s);
+        },
+        || band_variations(&bands, p.delta, &mut spec_var, &mut spec_top),
+    );
+    s.bands = bands;
+    (s.spec_var, s.spec_top) = (spec_var, spec_top);
+    let bands = Bands {
+        top: s.bands[0].nodes.len(),
+        dirty: &s.is_dirty,
+        spec_var: &s.spec_var,
+        spec_top: &s.spec_top,
+    };
+    select(p, &s.joined, &s.link, Some(bands), &mut s.sel, parallel)
 }
 
 /// The component tree of rows `y0..y1` alone (`q` their levels; pixel indices of the whole
@@ -391,7 +419,7 @@ fn assemble(s: &mut MserScratch, parallel: bool) {
 /// `mid - 1` and `mid` (Wilkinson's merge), recording in `s.dirty` every node whose subtree
 /// changed (the nodes on the merged chains and their ancestors) and in `s.seam_alias` the
 /// nodes merged into another of their level.
-fn join_seam(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
+fn join_seam(s: &mut MserScratch, bands: &[Band; 2], w: usize, mid: usize, h: usize) {
     s.dirty.clear();
     s.seam_alias.clear();
     let m = s.joined.len();
@@ -402,7 +430,7 @@ fn join_seam(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
     if mid == 0 || mid >= h {
         return;
     }
-    let [top, bottom] = &s.bands;
+    let [top, bottom] = bands;
     let nt = top.nodes.len() as u32;
     let (nodes, link) = (&mut s.joined, &mut s.link);
     let (dirty, is_dirty, walked) = (&mut s.dirty, &mut s.is_dirty, &mut s.walked);
@@ -467,6 +495,35 @@ fn join_seam(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
                 t = canon(link, pz);
             }
         }
+    }
+}
+
+/// Every real node's variation in its band's tree (Δ = `delta` levels) into `var`, and the
+/// node it reads `R(l - Δ)` from into `top` (joined indices: the bottom band's follow the
+/// top's). It is the joined tree's variation when `top` is unchanged by the seam: the
+/// changed nodes are closed upwards, so then neither is any node of the walk up to it.
+fn band_variations(bands: &[Band; 2], delta: u16, var: &mut [f32], top: &mut [u32]) {
+    let mut off = 0;
+    for b in bands {
+        let nodes = &b.nodes;
+        for (k, n) in nodes.iter().enumerate() {
+            if n.alias {
+                continue;
+            }
+            let target = i32::from(n.level) - i32::from(delta);
+            let mut a = k as u32;
+            loop {
+                let up = nodes[a as usize].parent;
+                if up == NONE || i32::from(nodes[up as usize].level) < target {
+                    break;
+                }
+                a = up;
+            }
+            let (area, big) = (n.area as f32, nodes[a as usize].area as f32);
+            var[off + k] = (big - area) / area;
+            top[off + k] = (off + a as usize) as u32;
+        }
+        off += nodes.len();
     }
 }
 
@@ -671,6 +728,16 @@ fn select(
         let (area, big) = (nodes[i].area as f32, nodes[a as usize].area as f32);
         (big - area) / area
     };
+    // The band trees' variation where the seam changed nothing it reads.
+    let var_at = |i: usize| -> f32 {
+        if let Some(b) = bands {
+            let t = b.spec_top[i];
+            if t != NONE && !b.dirty[t as usize] {
+                return b.spec_var[i];
+            }
+        }
+        var_of(i)
+    };
     // A region is stable when its variation is below its parent's and not above any child's:
     // each half computes its nodes' variations, last node first (a parent usually follows
     // its children in the same half, else its variation is computed again: a function of
@@ -694,12 +761,12 @@ fn select(
                     ks[k] = false;
                     continue;
                 }
-                let v = var_of(i);
+                let v = var_at(i);
                 vs[k] = v;
                 let up = real_parent(nodes, link, i);
                 let below = up == NONE || {
                     let u = up as usize;
-                    let vu = if u > i && u < start + vs.len() { vs[u - start] } else { var_of(u) };
+                    let vu = if u > i && u < start + vs.len() { vs[u - start] } else { var_at(u) };
                     v < vu
                 };
                 if up != NONE && below {
@@ -836,6 +903,9 @@ fn select(
 struct Bands<'a> {
     top: usize,
     dirty: &'a [bool],
+    /// The variations of [`band_variations`] and the nodes they read.
+    spec_var: &'a [f32],
+    spec_top: &'a [u32],
 }
 
 /// One band's part of the pick's arrays (indexed from the band's first node).
