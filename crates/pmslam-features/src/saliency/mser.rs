@@ -144,9 +144,11 @@ const MIN_BAND_ROWS: usize = 16;
 /// (Wilkinson et al., "Concurrent computation of attribute filters on shared memory parallel
 /// machines", PAMI 2008). Each band's tree is finished on its own task (same-level merges
 /// resolved, areas, smallest pixels); the seam join records the nodes whose subtrees it
-/// changed and only those are recomputed. The selection runs on the joined tree as it is
-/// (the duplicate removal, whose result depends on the visiting order, on the tree put in a
-/// canonical order), so the regions do not depend on the split or the threads.
+/// changed and only those are recomputed (the variations are computed on the band trees
+/// meanwhile, and kept where the seam changed nothing they read). The selection runs on the
+/// joined tree as it is, each band picking the disjoint regions of its unchanged subtrees;
+/// the duplicate removal, whose result depends on the visiting order, runs on the tree put
+/// in a canonical order. The regions do not depend on the split or the threads.
 pub(crate) fn stable_regions(
     map: &Plane,
     max: f32,
