@@ -282,7 +282,8 @@ pub(crate) struct BlobScratch {
     stack: Vec<u32>,
     pixels: Vec<u32>,
     mser: MserScratch,
-    fill: Fill,
+    /// One per half of the stable regions.
+    fill: [Fill; 2],
 }
 
 /// Scratch of one stable region's flood fill.
@@ -291,7 +292,11 @@ struct Fill {
     labels: Vec<u32>,
     stack: Vec<u32>,
     pixels: Vec<u32>,
+    blobs: Vec<Blob>,
 }
+
+/// Stable regions below which their blobs are computed on the calling thread.
+const PAR_MIN_REGIONS: usize = 64;
 
 /// Blobs of `map` (pyramid level `level`, so a map pixel is `2^level` full-resolution pixels
 /// wide); `intensity` is the input at the same level; `full` the full-resolution size.
@@ -308,7 +313,7 @@ pub(crate) fn extract(
     parallel: bool,
 ) -> Vec<Blob> {
     let (w, h) = (map.w, map.h);
-    let max = map.max();
+    let max = super::plane::max(parallel, map);
     if w == 0 || h == 0 || !(max.is_finite() && max > 0.0) || intensity.w != w || intensity.h != h {
         return Vec::new();
     }
@@ -427,6 +432,7 @@ fn extract_stable(
         ..mp
     };
     let regions = stable_regions(map, max, &mp, &mut s.mser, parallel);
+    let [fa, fb] = &mut s.fill;
     let q = &s.mser.q;
     // One region's blob: flood fill of {q >= level} from its seed (labels hold the region's
     // number, unique in this call), then its statistics.
@@ -456,13 +462,58 @@ fn extract_stable(
             statistics(map, intensity, &mut f.pixels, t, params.centroid, step, half, area, full);
         (blob.descriptor.intensity_std >= params.min_intensity_std).then_some(blob)
     };
-    // Sequential: per-task label planes cost as much as the statistics save (measured).
-    let f = &mut s.fill;
-    f.labels.clear();
-    f.labels.resize(w * h, 0);
-    let mut blobs: Vec<Blob> =
-        regions.iter().enumerate().filter_map(|(k, r)| blob_of(f, k, r)).collect();
-    sort_blobs(&mut blobs, params);
+    // Two halves of the regions (by area) on two rayon tasks, each with its own label
+    // plane; the blobs in region order either way.
+    let total: u64 = regions.iter().map(|r| u64::from(r.area)).sum();
+    let mut acc = 0u64;
+    let cut = if parallel && regions.len() >= PAR_MIN_REGIONS {
+        regions
+            .iter()
+            .position(|r| {
+                acc += u64::from(r.area);
+                2 * acc >= total
+            })
+            .map_or(regions.len(), |k| k + 1)
+    } else {
+        regions.len()
+    };
+    // Each task clears its label plane (the fills then hit the cache; stamps kept over
+    // calls instead measured slower) and sorts its blobs; the two sorted lists are merged.
+    let run = |f: &mut Fill, start: usize, part: &[Region]| {
+        f.labels.clear();
+        f.labels.resize(w * h, 0);
+        f.blobs.clear();
+        for (k, r) in part.iter().enumerate() {
+            if let Some(b) = blob_of(f, start + k, r) {
+                f.blobs.push(b);
+            }
+        }
+        f.blobs.sort_by(blob_order);
+    };
+    let (ra, rb) = regions.split_at(cut);
+    if cut < regions.len() {
+        rayon::join(|| run(fa, 0, ra), || run(fb, cut, rb));
+    } else {
+        run(fa, 0, ra);
+        fb.blobs.clear();
+    }
+    // A stable merge: the order of one stable sort of the blobs in region order.
+    let mut blobs: Vec<Blob> = Vec::with_capacity(fa.blobs.len() + fb.blobs.len());
+    let (mut ia, mut ib) = (0, 0);
+    while ia < fa.blobs.len() && ib < fb.blobs.len() {
+        if blob_order(&fb.blobs[ib], &fa.blobs[ia]).is_lt() {
+            blobs.push(fb.blobs[ib]);
+            ib += 1;
+        } else {
+            blobs.push(fa.blobs[ia]);
+            ia += 1;
+        }
+    }
+    blobs.extend_from_slice(&fa.blobs[ia..]);
+    blobs.extend_from_slice(&fb.blobs[ib..]);
+    if let Some(n) = params.max_blobs {
+        blobs.truncate(n);
+    }
     blobs
 }
 
@@ -472,16 +523,19 @@ const MIN_BAND_ROWS: usize = 32;
 /// Strongest first; position, then area, break ties, so the order does not depend on how
 /// the components were found.
 fn sort_blobs(blobs: &mut Vec<Blob>, params: &BlobParams) {
-    blobs.sort_by(|a, b| {
-        b.mean_saliency
-            .total_cmp(&a.mean_saliency)
-            .then(a.centroid[1].total_cmp(&b.centroid[1]))
-            .then(a.centroid[0].total_cmp(&b.centroid[0]))
-            .then(a.area_px.total_cmp(&b.area_px))
-    });
+    blobs.sort_by(blob_order);
     if let Some(n) = params.max_blobs {
         blobs.truncate(n);
     }
+}
+
+/// The order of [`sort_blobs`].
+fn blob_order(a: &Blob, b: &Blob) -> std::cmp::Ordering {
+    b.mean_saliency
+        .total_cmp(&a.mean_saliency)
+        .then(a.centroid[1].total_cmp(&b.centroid[1]))
+        .then(a.centroid[0].total_cmp(&b.centroid[0]))
+        .then(a.area_px.total_cmp(&b.area_px))
 }
 
 /// One band's components: labels of rows `y0..y1` (0 = background, else component + 1) and

@@ -7,8 +7,6 @@
 //! `(|R(l - Δ)| - |R(l)|) / |R(l)|` and a region is maximally stable when its variation is
 //! below its parent's and not above any child's (VLFeat's definition).
 
-use rayon::prelude::*;
-
 use super::plane::Plane;
 
 /// Quantisation levels of the map (level 0, below `max / LEVELS`, is background).
@@ -43,6 +41,10 @@ struct Band {
     min_px: Vec<u32>,
     /// Per band pixel: its node (NONE at level 0).
     pixel_node: Vec<u32>,
+    /// Per node: its real node (itself unless it is an alias).
+    link: Vec<u32>,
+    /// Per real node: the smallest pixel of its subtree.
+    sub_min: Vec<u32>,
 }
 
 /// Scratch of [`stable_regions`].
@@ -50,19 +52,47 @@ struct Band {
 pub(crate) struct MserScratch {
     pub q: Vec<u16>,
     bands: [Band; 2],
-    /// The joined tree before it is put in canonical order.
+    /// The joined tree (the bands' nodes, the bottom band's after the top's).
     joined: Vec<Node>,
     own: Vec<u32>,
     min_px: Vec<u32>,
     link: Vec<u32>,
+    /// Joined nodes whose subtree the seam join changed: (node, band parent, band area).
+    dirty: Vec<(u32, u32, u32)>,
+    is_dirty: Vec<bool>,
+    walked: Vec<bool>,
+    /// Nodes the seam join made part of another node of their level.
+    seam_alias: Vec<u32>,
+    area_acc: Vec<u32>,
+    min_acc: Vec<u32>,
+    reps: Vec<u32>,
+    /// Per joined node: its variation in its band's tree, and the node that reads.
+    spec_var: Vec<f32>,
+    spec_top: Vec<u32>,
     rank: Vec<u32>,
+    /// The joined tree in canonical order (with the duplicate removal only).
     nodes: Vec<Node>,
+    sel: SelectScratch,
+}
+
+/// Scratch of [`select`].
+#[derive(Debug, Clone, Default)]
+struct SelectScratch {
     var: Vec<f32>,
-    child_min: Vec<f32>,
     keep: Vec<bool>,
+    /// Per half of the nodes: the parents its nodes make unstable.
+    unstable: [Vec<bool>; 2],
+    /// Per half of the nodes: its candidates of the disjoint pick, sorted.
+    cand: [Vec<u128>; 2],
     blocked: Vec<bool>,
     inside: Vec<bool>,
     jump: Vec<u32>,
+    /// Per band: what its pick leaves to the joined tree's.
+    picks: [BandPicks; 2],
+    /// Per region taken in a band: the root of its unchanged subtree.
+    root_of: Vec<u32>,
+    /// Per unchanged subtree root: its regions are taken.
+    virt: Vec<bool>,
 }
 
 /// A selected region: a pixel of it and its level; the region is the 8-connected component
@@ -97,11 +127,12 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
-/// The map's level of each pixel (`floor(v / max * LEVELS)`, clamped); `q` has the map's size.
-pub(crate) fn quantise(map: &Plane, max: f32, q: &mut Vec<u16>) {
+/// The map's level of each pixel of `v` (`floor(v / max * LEVELS)`, clamped) into `q`.
+fn quantise(v: &[f32], max: f32, q: &mut [u16]) {
     let k = LEVELS as f32 / max;
-    q.clear();
-    q.extend(map.data.iter().map(|&v| ((v * k) as usize).min(LEVELS - 1) as u16));
+    for (q, &v) in q.iter_mut().zip(v) {
+        *q = ((v * k) as usize).min(LEVELS - 1) as u16;
+    }
 }
 
 /// Rows per band below which the map is not split.
@@ -111,8 +142,13 @@ const MIN_BAND_ROWS: usize = 16;
 /// quantised map afterwards. Maps of 32 rows or more are cut into two bands of rows whose
 /// trees are built apart (on two rayon tasks when `parallel`) and joined along the seam
 /// (Wilkinson et al., "Concurrent computation of attribute filters on shared memory parallel
-/// machines", PAMI 2008); the joined tree is put in a canonical order, so the regions do not
-/// depend on the split or the threads.
+/// machines", PAMI 2008). Each band's tree is finished on its own task (same-level merges
+/// resolved, areas, smallest pixels); the seam join records the nodes whose subtrees it
+/// changed and only those are recomputed (the variations are computed on the band trees
+/// meanwhile, and kept where the seam changed nothing they read). The selection runs on the
+/// joined tree as it is, each band picking the disjoint regions of its unchanged subtrees;
+/// the duplicate removal, whose result depends on the visiting order, runs on the tree put
+/// in a canonical order. The regions do not depend on the split or the threads.
 pub(crate) fn stable_regions(
     map: &Plane,
     max: f32,
@@ -134,25 +170,68 @@ fn regions_split_at(
     mid: usize,
 ) -> Vec<Region> {
     let (w, h) = (map.w, map.h);
-    quantise(map, max, &mut s.q);
-    let q = &s.q;
+    // Each band quantises its rows and builds its tree.
+    s.q.clear();
+    s.q.resize(w * h, 0);
+    let (qt, qb) = s.q.split_at_mut(mid * w);
+    let (vt, vb) = map.data.split_at(mid * w);
     let [top, bottom] = &mut s.bands;
-    if parallel && mid < h {
-        rayon::join(|| build_band(q, w, 0, mid, top), || build_band(q, w, mid, h, bottom));
-    } else {
-        build_band(q, w, 0, mid, top);
-        build_band(q, w, mid, h, bottom);
+    let par = parallel && mid < h;
+    two(
+        par,
+        || {
+            quantise(vt, max, qt);
+            build_band(qt, w, 0, mid, top);
+        },
+        || {
+            quantise(vb, max, qb);
+            build_band(qb, w, mid, h, bottom);
+        },
+    );
+    assemble(s, par);
+    let bands = std::mem::take(&mut s.bands);
+    if p.min_diversity > 0.0 {
+        join_seam(s, &bands, w, mid, h);
+        s.bands = bands;
+        // The duplicate removal visits the nodes in an order that can change the result:
+        // the canonical one.
+        canonical(s, true);
+        return select(p, &s.nodes, &[], None, &mut s.sel, parallel);
     }
-    join_bands(s, w, mid, h);
-    canonical(s, p.min_diversity > 0.0);
-    select(p, s, parallel)
+    // While the seam is joined (serial), another task computes every node's variation in
+    // its band's tree: the joined tree's wherever the seam changed none of the nodes the
+    // variation reads.
+    let m = s.joined.len();
+    let (mut spec_var, mut spec_top) =
+        (std::mem::take(&mut s.spec_var), std::mem::take(&mut s.spec_top));
+    spec_var.clear();
+    spec_var.resize(m, f32::INFINITY);
+    spec_top.clear();
+    spec_top.resize(m, NONE);
+    two(
+        par,
+        || {
+            join_seam(s, &bands, w, mid, h);
+            joined_areas(s);
+        },
+        || band_variations(&bands, p.delta, &mut spec_var, &mut spec_top),
+    );
+    s.bands = bands;
+    (s.spec_var, s.spec_top) = (spec_var, spec_top);
+    let bands = Bands {
+        top: s.bands[0].nodes.len(),
+        dirty: &s.is_dirty,
+        spec_var: &s.spec_var,
+        spec_top: &s.spec_top,
+    };
+    select(p, &s.joined, &s.link, Some(bands), &mut s.sel, parallel)
 }
 
-/// The component tree of rows `y0..y1` alone (pixel indices of the whole map).
+/// The component tree of rows `y0..y1` alone (`q` their levels; pixel indices of the whole
+/// map).
 fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
     let n = w * (y1 - y0);
     let off = y0 * w;
-    let q = &q[off..off + n];
     let h = y1 - y0;
     // Counting sort by level, high to low; pixel index ascending within a level.
     b.start.clear();
@@ -261,6 +340,31 @@ fn build_band(q: &[u16], w: usize, y0: usize, y1: usize, b: &mut Band) {
             b.min_px[node as usize] = b.min_px[node as usize].min((off + i) as u32);
         }
     }
+    // Same-level merges resolved: a real node's parent is a real node, an alias's link its
+    // real node. (An alias owns no pixel: pixels take their root's node at the end of their
+    // level, after the level's merges.)
+    let real = |nodes: &[Node], mut i: u32| {
+        while i != NONE && nodes[i as usize].alias {
+            i = nodes[i as usize].parent;
+        }
+        i
+    };
+    b.link.clear();
+    b.link.extend((0..b.nodes.len() as u32).map(|i| real(&b.nodes, i)));
+    for i in 0..b.nodes.len() {
+        if !b.nodes[i].alias {
+            b.nodes[i].parent = real(&b.nodes, b.nodes[i].parent);
+        }
+    }
+    // The smallest pixel of each real node's subtree (a parent, of a lower level, is made
+    // after its children: one pass in node order).
+    b.sub_min.clone_from(&b.min_px);
+    for i in 0..b.nodes.len() {
+        let up = b.nodes[i].parent;
+        if !b.nodes[i].alias && up != NONE {
+            b.sub_min[up as usize] = b.sub_min[up as usize].min(b.sub_min[i]);
+        }
+    }
 }
 
 /// The representative of node `i` (itself unless it was merged into a node of its level).
@@ -274,31 +378,71 @@ fn canon(link: &mut [u32], mut i: u32) -> u32 {
 }
 
 /// The bands' trees as one (`s.joined`, `s.own`, `s.min_px`, `s.link`): the bottom band's
-/// nodes follow the top's, and the two are joined at every 8-connected pair across the seam
-/// between rows `mid - 1` and `mid`.
-fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
+/// nodes follow the top's (each band copied on its own task when `parallel`); a real node's
+/// seed is the smallest pixel of its band subtree.
+fn assemble(s: &mut MserScratch, parallel: bool) {
     let [top, bottom] = &s.bands;
-    let nt = top.nodes.len() as u32;
+    let (nt, nb) = (top.nodes.len(), bottom.nodes.len());
+    let m = nt + nb;
+    let fit = |v: &mut Vec<u32>| {
+        v.clear();
+        v.resize(m, 0);
+    };
+    fit(&mut s.own);
+    fit(&mut s.min_px);
+    fit(&mut s.link);
+    let filler = Node { level: 0, area: 0, parent: NONE, seed: NONE, alias: false };
     s.joined.clear();
-    s.joined.extend(top.nodes.iter().copied());
-    s.joined.extend(bottom.nodes.iter().map(|n| Node {
-        parent: if n.parent == NONE { NONE } else { n.parent + nt },
-        seed: n.seed + (mid * w) as u32,
-        ..*n
-    }));
-    s.own.clear();
-    s.own.extend(top.own.iter().chain(&bottom.own).copied());
-    s.min_px.clear();
-    s.min_px.extend(top.min_px.iter().chain(&bottom.min_px).copied());
-    // Same-level merges inside a band are links; a node's parent is read through them.
-    s.link.clear();
-    s.link.extend(
-        s.joined.iter().enumerate().map(|(i, n)| if n.alias { n.parent } else { i as u32 }),
-    );
+    s.joined.resize(m, filler);
+    let (jt, jb) = s.joined.split_at_mut(nt);
+    let (ot, ob) = s.own.split_at_mut(nt);
+    let (mt, mb) = s.min_px.split_at_mut(nt);
+    let (lt, lb) = s.link.split_at_mut(nt);
+    let copy = |b: &Band,
+                off: u32,
+                nodes: &mut [Node],
+                own: &mut [u32],
+                min_px: &mut [u32],
+                link: &mut [u32]| {
+        let shift = |i: u32| if i == NONE { NONE } else { i + off };
+        for (k, n) in b.nodes.iter().enumerate() {
+            nodes[k] = Node { parent: shift(n.parent), seed: b.sub_min[k], ..*n };
+        }
+        own.copy_from_slice(&b.own);
+        min_px.copy_from_slice(&b.min_px);
+        for (l, &bl) in link.iter_mut().zip(&b.link) {
+            *l = shift(bl);
+        }
+    };
+    two(parallel, || copy(top, 0, jt, ot, mt, lt), || copy(bottom, nt as u32, jb, ob, mb, lb));
+}
+
+/// Joins the two bands' trees at every 8-connected pair across the seam between rows
+/// `mid - 1` and `mid` (Wilkinson's merge), recording in `s.dirty` every node whose subtree
+/// changed (the nodes on the merged chains and their ancestors) and in `s.seam_alias` the
+/// nodes merged into another of their level.
+fn join_seam(s: &mut MserScratch, bands: &[Band; 2], w: usize, mid: usize, h: usize) {
+    s.dirty.clear();
+    s.seam_alias.clear();
+    let m = s.joined.len();
+    s.is_dirty.clear();
+    s.is_dirty.resize(m, false);
+    s.walked.clear();
+    s.walked.resize(m, false);
     if mid == 0 || mid >= h {
         return;
     }
+    let [top, bottom] = bands;
+    let nt = top.nodes.len() as u32;
     let (nodes, link) = (&mut s.joined, &mut s.link);
+    let (dirty, is_dirty, walked) = (&mut s.dirty, &mut s.is_dirty, &mut s.walked);
+    let mut mark = |nodes: &[Node], i: u32| {
+        if !is_dirty[i as usize] {
+            is_dirty[i as usize] = true;
+            let n = &nodes[i as usize];
+            dirty.push((i, n.parent, n.area));
+        }
+    };
     let up_row = &top.pixel_node[(mid - 1) * w..mid * w];
     let down_row = &bottom.pixel_node[..w];
     for (x, &a) in up_row.iter().enumerate() {
@@ -322,6 +466,8 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
                 if xn == yn {
                     break;
                 }
+                mark(nodes, xn);
+                mark(nodes, yn);
                 let pz = nodes[xn as usize].parent;
                 let z = if pz == NONE { NONE } else { canon(link, pz) };
                 if z != NONE && nodes[z as usize].level >= nodes[yn as usize].level {
@@ -332,12 +478,98 @@ fn join_bands(s: &mut MserScratch, w: usize, mid: usize, h: usize) {
                     // One component at this level: xn becomes part of yn.
                     link[xn as usize] = yn;
                     nodes[xn as usize].alias = true;
+                    s.seam_alias.push(xn);
                 } else {
                     nodes[xn as usize].parent = yn;
                 }
                 xn = yn;
                 yn = z;
             }
+            // Above the merged chain every ancestor's subtree grew.
+            let mut t = canon(link, xn);
+            while !walked[t as usize] {
+                walked[t as usize] = true;
+                mark(nodes, t);
+                let pz = nodes[t as usize].parent;
+                if pz == NONE {
+                    break;
+                }
+                t = canon(link, pz);
+            }
+        }
+    }
+}
+
+/// Every real node's variation in its band's tree (Δ = `delta` levels) into `var`, and the
+/// node it reads `R(l - Δ)` from into `top` (joined indices: the bottom band's follow the
+/// top's). It is the joined tree's variation when `top` is unchanged by the seam: the
+/// changed nodes are closed upwards, so then neither is any node of the walk up to it.
+fn band_variations(bands: &[Band; 2], delta: u16, var: &mut [f32], top: &mut [u32]) {
+    let mut off = 0;
+    for b in bands {
+        let nodes = &b.nodes;
+        for (k, n) in nodes.iter().enumerate() {
+            if n.alias {
+                continue;
+            }
+            let target = i32::from(n.level) - i32::from(delta);
+            let mut a = k as u32;
+            loop {
+                let up = nodes[a as usize].parent;
+                if up == NONE || i32::from(nodes[up as usize].level) < target {
+                    break;
+                }
+                a = up;
+            }
+            let (area, big) = (n.area as f32, nodes[a as usize].area as f32);
+            var[off + k] = (big - area) / area;
+            top[off + k] = (off + a as usize) as u32;
+        }
+        off += nodes.len();
+    }
+}
+
+/// After [`join_seam`]: every seam alias links straight to its real node, and the areas of
+/// the changed nodes are those of the joined tree (the others keep their band's areas).
+fn joined_areas(s: &mut MserScratch) {
+    for k in 0..s.seam_alias.len() {
+        let i = s.seam_alias[k];
+        let c = canon(&mut s.link, i);
+        s.link[i as usize] = c;
+    }
+    let (nodes, link) = (&mut s.joined, &s.link);
+    let rep = |i: u32| if nodes[i as usize].alias { link[i as usize] } else { i };
+    // area(X) = sum over X's members M (the band nodes merged into X) of M's band area less
+    // the band areas of M's band children that changed, plus the joined areas of X's
+    // children that changed (children first: by level, high first).
+    // The smallest pixel likewise (without the subtraction: the joined subtree holds the
+    // members' band subtrees).
+    s.area_acc.clear();
+    s.area_acc.resize(nodes.len(), 0);
+    s.min_acc.clear();
+    s.min_acc.resize(nodes.len(), NONE);
+    s.reps.clear();
+    for &(i, band_parent, band_area) in &s.dirty {
+        let x = rep(i);
+        if x == i {
+            s.reps.push(x);
+        }
+        s.min_acc[x as usize] = s.min_acc[x as usize].min(nodes[i as usize].seed);
+        s.area_acc[x as usize] = s.area_acc[x as usize].wrapping_add(band_area);
+        if band_parent != NONE {
+            let p = rep(band_parent);
+            s.area_acc[p as usize] = s.area_acc[p as usize].wrapping_sub(band_area);
+        }
+    }
+    s.reps.sort_unstable_by_key(|&x| (LEVELS as u16 - 1 - nodes[x as usize].level, x));
+    for &x in &s.reps {
+        let (area, seed) = (s.area_acc[x as usize], s.min_acc[x as usize]);
+        (nodes[x as usize].area, nodes[x as usize].seed) = (area, seed);
+        let pz = nodes[x as usize].parent;
+        if pz != NONE {
+            let p = if nodes[pz as usize].alias { link[pz as usize] } else { pz };
+            s.area_acc[p as usize] = s.area_acc[p as usize].wrapping_add(area);
+            s.min_acc[p as usize] = s.min_acc[p as usize].min(seed);
         }
     }
 }
@@ -453,24 +685,43 @@ fn touch(nodes: &mut Vec<Node>, current: u32, level: u16, seed: u32) -> u32 {
     m
 }
 
-/// The parent of node `i` of the canonical tree (which has no alias nodes).
-fn real_parent(nodes: &[Node], i: usize) -> u32 {
-    nodes[i].parent
+/// The real parent of real node `i`: its parent, or the node its parent was merged into
+/// (`link` holds the real node of every alias; the canonical tree has none).
+#[inline]
+fn real_parent(nodes: &[Node], link: &[u32], i: usize) -> u32 {
+    let up = nodes[i].parent;
+    if up != NONE && nodes[up as usize].alias { link[up as usize] } else { up }
 }
 
 /// Nodes per task below which the variations are computed on the calling thread.
 const PAR_MIN_NODES: usize = 4096;
 
-fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
-    let nodes = &s.nodes;
+/// The kept regions of a tree (alias nodes skipped; any order of the nodes), by level
+/// (high first), then node. The duplicate removal needs children before parents.
+fn select(
+    p: &MserParams,
+    nodes: &[Node],
+    link: &[u32],
+    bands: Option<Bands<'_>>,
+    s: &mut SelectScratch,
+    parallel: bool,
+) -> Vec<Region> {
     let m = nodes.len();
+    // Every pass below is cut into two halves of the nodes, on two rayon tasks when
+    // `parallel` (each node's values are its own: the same bits on any split).
+    let par = parallel && m >= PAR_MIN_NODES;
+    // On the joined tree the halves are the bands.
+    let mid = bands.map_or(m / 2, |b| b.top);
     // Variation: R(l - delta) is the highest ancestor whose level is >= l - delta (or the
     // root of the tree when no ancestor reaches that low).
     let var_of = |i: usize| -> f32 {
+        if nodes[i].alias {
+            return f32::INFINITY;
+        }
         let target = i32::from(nodes[i].level) - i32::from(p.delta);
         let mut a = i as u32;
         loop {
-            let up = real_parent(nodes, a as usize);
+            let up = real_parent(nodes, link, a as usize);
             if up == NONE || i32::from(nodes[up as usize].level) < target {
                 break;
             }
@@ -479,65 +730,353 @@ fn select(p: &MserParams, s: &mut MserScratch, parallel: bool) -> Vec<Region> {
         let (area, big) = (nodes[i].area as f32, nodes[a as usize].area as f32);
         (big - area) / area
     };
+    // The band trees' variation where the seam changed nothing it reads.
+    let var_at = |i: usize| -> f32 {
+        if let Some(b) = bands {
+            let t = b.spec_top[i];
+            if t != NONE && !b.dirty[t as usize] {
+                return b.spec_var[i];
+            }
+        }
+        var_of(i)
+    };
+    // A region is stable when its variation is below its parent's and not above any child's:
+    // each half computes its nodes' variations, last node first (a parent usually follows
+    // its children in the same half, else its variation is computed again: a function of
+    // the tree alone) and marks the parents its nodes make unstable in its own flags.
     s.var.clear();
     s.var.resize(m, f32::INFINITY);
-    if parallel && m >= PAR_MIN_NODES {
-        s.var.par_iter_mut().enumerate().for_each(|(i, v)| *v = var_of(i));
-    } else {
-        for (i, v) in s.var.iter_mut().enumerate() {
-            *v = var_of(i);
-        }
-    }
-    s.child_min.clear();
-    s.child_min.resize(m, f32::INFINITY);
-    for i in 0..m {
-        let up = real_parent(nodes, i);
-        if up != NONE {
-            s.child_min[up as usize] = s.child_min[up as usize].min(s.var[i]);
-        }
-    }
     s.keep.clear();
     s.keep.resize(m, false);
-    for i in 0..m {
-        let up = real_parent(nodes, i);
-        let v = s.var[i];
-        let stable = v <= s.child_min[i] && (up == NONE || v < s.var[up as usize]);
-        s.keep[i] = stable
-            && v <= p.max_variation
-            && nodes[i].area >= p.min_area
-            && nodes[i].area <= p.max_area;
+    let [ua, ub] = &mut s.unstable;
+    for u in [&mut *ua, &mut *ub] {
+        u.clear();
+        u.resize(m, false);
+    }
+    {
+        let (ka, kb) = s.keep.split_at_mut(mid);
+        let (va, vb) = s.var.split_at_mut(mid);
+        let local = |start: usize, ks: &mut [bool], vs: &mut [f32], unstable: &mut [bool]| {
+            for k in (0..ks.len()).rev() {
+                let i = start + k;
+                if nodes[i].alias {
+                    ks[k] = false;
+                    continue;
+                }
+                let v = var_at(i);
+                vs[k] = v;
+                let up = real_parent(nodes, link, i);
+                let below = up == NONE || {
+                    let u = up as usize;
+                    let vu = if u > i && u < start + vs.len() { vs[u - start] } else { var_at(u) };
+                    v < vu
+                };
+                if up != NONE && below {
+                    unstable[up as usize] = true;
+                }
+                ks[k] = below
+                    && v <= p.max_variation
+                    && nodes[i].area >= p.min_area
+                    && nodes[i].area <= p.max_area;
+            }
+        };
+        two(par, || local(0, ka, va, ua), || local(mid, kb, vb, ub));
+    }
+    let var = &s.var;
+    // Kept: stable and in range; with disjoint regions and no duplicate removal, each half
+    // also collects and sorts its candidates for the greedy pick.
+    let early = p.disjoint && p.min_diversity <= 0.0;
+    // With the bands known, each band also runs the disjoint pick on its unchanged nodes
+    // (`band_pick`); the changed ones are left to one pick over the joined tree.
+    let banded = bands.filter(|_| early);
+    for v in [&mut s.blocked, &mut s.inside, &mut s.virt] {
+        v.clear();
+        v.resize(if banded.is_some() { m } else { 0 }, false);
+    }
+    s.root_of.clear();
+    s.root_of.resize(if banded.is_some() { m } else { 0 }, NONE);
+    {
+        let (ka, kb) = s.keep.split_at_mut(mid);
+        let [ca, cb] = &mut s.cand;
+        let [pa, pb] = &mut s.picks;
+        let (ua, ub) = (&s.unstable[0], &s.unstable[1]);
+        let cut = if banded.is_some() { mid } else { 0 };
+        let (bla, blb) = s.blocked.split_at_mut(cut);
+        let (ina, inb) = s.inside.split_at_mut(cut);
+        let (ra, rb) = s.root_of.split_at_mut(cut);
+        let finish = |start: usize,
+                      ks: &mut [bool],
+                      cand: &mut Vec<u128>,
+                      picks: &mut BandPicks,
+                      band: BandArrays<'_>| {
+            cand.clear();
+            for (k, kp) in ks.iter_mut().enumerate() {
+                let i = start + k;
+                *kp = *kp && !ua[i] && !ub[i];
+                if early && *kp {
+                    cand.push(candidate_key(nodes, var, i));
+                }
+            }
+            cand.sort_unstable();
+            if let Some(b) = banded {
+                ks.fill(false);
+                band_pick(nodes, link, b.dirty, start, cand, ks, band, picks);
+            }
+        };
+        two(
+            par,
+            || finish(0, ka, ca, pa, BandArrays { blocked: bla, inside: ina, root_of: ra }),
+            || finish(mid, kb, cb, pb, BandArrays { blocked: blb, inside: inb, root_of: rb }),
+        );
     }
     // Duplicates: a kept region whose nearest kept ancestor is barely larger; the one with
     // the larger variation goes (children come before parents in `nodes`). None when
     // min_diversity is 0.
     // jump[i]: an ancestor of i with no kept node strictly between (nodes only ever leave
     // the kept set, so the shortcuts stay valid).
-    s.jump.clear();
-    s.jump.extend(nodes.iter().map(|n| n.parent));
-    for i in (0..m).filter(|_| p.min_diversity > 0.0) {
-        while s.keep[i] {
-            let a = nearest_kept(&mut s.jump, &s.keep, i);
-            if a == NONE {
-                break;
-            }
-            let (ai, aa) = (nodes[i].area as f32, nodes[a as usize].area as f32);
-            if (aa - ai) / aa >= p.min_diversity {
-                break;
-            }
-            if s.var[i] <= s.var[a as usize] {
-                s.keep[a as usize] = false;
-            } else {
-                s.keep[i] = false;
+    if p.min_diversity > 0.0 {
+        s.jump.clear();
+        s.jump.extend((0..m).map(|i| real_parent(nodes, link, i)));
+        for i in 0..m {
+            while s.keep[i] {
+                let a = nearest_kept(&mut s.jump, &s.keep, i);
+                if a == NONE {
+                    break;
+                }
+                let (ai, aa) = (nodes[i].area as f32, nodes[a as usize].area as f32);
+                if (aa - ai) / aa >= p.min_diversity {
+                    break;
+                }
+                if s.var[i] <= s.var[a as usize] {
+                    s.keep[a as usize] = false;
+                } else {
+                    s.keep[i] = false;
+                }
             }
         }
     }
     if p.disjoint {
-        disjoint(nodes, &s.var, &mut s.keep, &mut s.blocked, &mut s.inside);
+        if !early {
+            let cand = &mut s.cand[0];
+            cand.clear();
+            cand.extend((0..m).filter(|&i| s.keep[i]).map(|i| candidate_key(nodes, var, i)));
+            cand.sort_unstable();
+            s.cand[1].clear();
+        }
+        if banded.is_some() {
+            joined_pick(nodes, link, s);
+        } else {
+            let [ca, cb] = &s.cand;
+            disjoint(nodes, link, ca, cb, &mut s.keep, &mut s.blocked, &mut s.inside);
+        }
     }
-    (0..m)
-        .filter(|&i| s.keep[i])
-        .map(|i| Region { seed: nodes[i].seed, level: nodes[i].level, area: nodes[i].area })
-        .collect()
+    // By level (high first), then node: a band's nodes are made level by level from the
+    // top (and the canonical tree is sorted), so the kept nodes of each band are in that
+    // order already; the two lists are merged.
+    let split = bands.map_or(m, |b| b.top);
+    let region = |i: usize| {
+        let n = &nodes[i];
+        Region { seed: n.seed, level: n.level, area: n.area }
+    };
+    let mut top = (0..split).filter(|&i| s.keep[i]).peekable();
+    let mut bottom = (split..m).filter(|&i| s.keep[i]).peekable();
+    let mut out = Vec::new();
+    loop {
+        let next = match (top.peek(), bottom.peek()) {
+            (Some(&a), Some(&b)) => {
+                if nodes[b].level > nodes[a].level {
+                    bottom.next()
+                } else {
+                    top.next()
+                }
+            }
+            (Some(_), None) => top.next(),
+            (None, Some(_)) => bottom.next(),
+            (None, None) => break,
+        };
+        out.extend(next.map(region));
+    }
+    out
+}
+
+/// The bands of a joined tree: the top band's nodes come first; `dirty[i]`: the seam join
+/// changed node `i`'s subtree (every ancestor of such a node is one too).
+#[derive(Debug, Clone, Copy)]
+struct Bands<'a> {
+    top: usize,
+    dirty: &'a [bool],
+    /// The variations of [`band_variations`] and the nodes they read.
+    spec_var: &'a [f32],
+    spec_top: &'a [u32],
+}
+
+/// One band's part of the pick's arrays (indexed from the band's first node).
+struct BandArrays<'a> {
+    blocked: &'a mut [bool],
+    inside: &'a mut [bool],
+    root_of: &'a mut [u32],
+}
+
+/// What a band's pick leaves to the pick over the joined tree.
+#[derive(Debug, Clone, Default)]
+struct BandPicks {
+    /// Candidates on changed nodes, in pick order.
+    dirty: Vec<u128>,
+    /// Per unchanged subtree (its root's parent changed, or it has none) in which a
+    /// region was taken: the key of the first one taken (the most stable), and the root.
+    first: Vec<(u128, u32)>,
+    /// The regions taken, in order.
+    taken: Vec<u32>,
+}
+
+/// The greedy disjoint pick of [`disjoint`] on one band's unchanged nodes (`start..` the
+/// band's nodes, `cand` its candidates in pick order; `keep` cleared), each unchanged subtree
+/// alone: no ancestor of an unchanged node is changed inside the subtree, so its pick is the
+/// one of the whole tree restricted to it, unless a changed ancestor is taken first. Whether
+/// it is, [`joined_pick`] decides with each subtree standing for its first region: a region
+/// taken in a subtree blocks the ancestors outside it exactly when the first one does (it
+/// comes first), and a taken ancestor rejects the subtree's regions that come after it, which
+/// are all of them when it comes before the first.
+#[allow(clippy::too_many_arguments, reason = "one private helper of `select`")]
+fn band_pick(
+    nodes: &[Node],
+    link: &[u32],
+    dirty: &[bool],
+    start: usize,
+    cand: &[u128],
+    keep: &mut [bool],
+    a: BandArrays<'_>,
+    picks: &mut BandPicks,
+) {
+    picks.dirty.clear();
+    picks.first.clear();
+    picks.taken.clear();
+    let BandArrays { blocked, inside, root_of } = a;
+    // An unchanged node's parent is in its band; NONE stands for "outside the subtree".
+    let up = |i: u32| {
+        let a = real_parent(nodes, link, i as usize);
+        if a == NONE || dirty[a as usize] { NONE } else { a }
+    };
+    let at = |i: u32| i as usize - start;
+    for &key in cand {
+        let i = key as u32;
+        if dirty[i as usize] {
+            picks.dirty.push(key);
+            continue;
+        }
+        if blocked[at(i)] {
+            continue;
+        }
+        let mut a = up(i);
+        while a != NONE && !blocked[at(a)] && !inside[at(a)] {
+            a = up(a);
+        }
+        if a != NONE && (keep[at(a)] || inside[at(a)]) {
+            let mut b = i;
+            while b != a && !inside[at(b)] {
+                inside[at(b)] = true;
+                b = up(b);
+            }
+            continue;
+        }
+        keep[at(i)] = true;
+        picks.taken.push(i);
+        // Block the ancestors; the first region taken in a subtree reaches its root.
+        let (mut a, mut last) = (i, i);
+        while a != NONE && !blocked[at(a)] {
+            blocked[at(a)] = true;
+            last = a;
+            a = up(a);
+        }
+        let root = if a == NONE {
+            picks.first.push((key, last));
+            last
+        } else {
+            root_of[at(a)]
+        };
+        let mut b = i;
+        while b != a {
+            root_of[at(b)] = root;
+            b = up(b);
+        }
+    }
+}
+
+/// The disjoint pick over the changed nodes, each unchanged subtree standing for its first
+/// region (see [`band_pick`]); then the regions of the subtrees whose first region is taken.
+fn joined_pick(nodes: &[Node], link: &[u32], s: &mut SelectScratch) {
+    let [pa, pb] = &s.picks;
+    // (key, node, whether the node is an unchanged subtree's root standing for it)
+    let mut order: Vec<(u128, u32, bool)> = Vec::new();
+    for picks in [pa, pb] {
+        order.extend(picks.dirty.iter().map(|&k| (k, k as u32, false)));
+        for &(key, root) in &picks.first {
+            if real_parent(nodes, link, root as usize) == NONE {
+                // A whole tree of one band: nothing outside it.
+                s.virt[root as usize] = true;
+            } else {
+                order.push((key, root, true));
+            }
+        }
+    }
+    order.sort_unstable_by_key(|e| e.0);
+    let (keep, blocked, inside) = (&mut s.keep, &mut s.blocked, &mut s.inside);
+    let up = |i: u32| real_parent(nodes, link, i as usize);
+    for (_, v, subtree) in order {
+        // A subtree stands as a leaf below its root's parent: never blocked, and its walks
+        // start at that parent.
+        if !subtree && blocked[v as usize] {
+            continue;
+        }
+        let from = if subtree { up(v) } else { v };
+        let mut a = up(v);
+        while a != NONE && !blocked[a as usize] && !inside[a as usize] {
+            a = up(a);
+        }
+        if a != NONE && (keep[a as usize] || inside[a as usize]) {
+            let mut b = from;
+            while b != a && !inside[b as usize] {
+                inside[b as usize] = true;
+                b = up(b);
+            }
+            continue;
+        }
+        if subtree {
+            s.virt[v as usize] = true;
+        } else {
+            keep[v as usize] = true;
+        }
+        let mut a = from;
+        while a != NONE && !blocked[a as usize] {
+            blocked[a as usize] = true;
+            a = up(a);
+        }
+    }
+    for picks in [pa, pb] {
+        for &i in &picks.taken {
+            if !s.virt[s.root_of[i as usize] as usize] {
+                keep[i as usize] = false;
+            }
+        }
+    }
+}
+
+/// `a()` and `b()`, on two rayon tasks when `par`.
+fn two(par: bool, a: impl FnOnce() + Send, b: impl FnOnce() + Send) {
+    if par {
+        rayon::join(a, b);
+    } else {
+        a();
+        b();
+    }
+}
+
+/// The greedy pick's order of node `i`: variation (non-negative: its bits order like the
+/// values), then level (high first), then node, packed in one key.
+fn candidate_key(nodes: &[Node], var: &[f32], i: usize) -> u128 {
+    (u128::from(var[i].to_bits()) << 64)
+        | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
+        | i as u128
 }
 
 /// Of nested kept regions, only the most stable (smallest variation; ties: the higher level,
@@ -555,22 +1094,34 @@ fn nearest_kept(jump: &mut [u32], keep: &[bool], i: usize) -> u32 {
 
 fn disjoint(
     nodes: &[Node],
-    var: &[f32],
+    link: &[u32],
+    cand_a: &[u128],
+    cand_b: &[u128],
     keep: &mut [bool],
     blocked: &mut Vec<bool>,
     inside: &mut Vec<bool>,
 ) {
-    // Variation (non-negative: its bits order like the values), then level (high first),
-    // then node, packed in one key.
-    let mut cand: Vec<u128> = (0..nodes.len())
-        .filter(|&i| keep[i])
-        .map(|i| {
-            (u128::from(var[i].to_bits()) << 64)
-                | (u128::from(LEVELS as u16 - 1 - nodes[i].level) << 32)
-                | i as u128
-        })
-        .collect();
-    cand.sort_unstable();
+    // The candidates (`candidate_key`) in order: the merge of two sorted lists of distinct
+    // keys, the order of one sort of both.
+    let (mut ia, mut ib) = (0, 0);
+    let merged = std::iter::from_fn(|| {
+        let next = match (cand_a.get(ia), cand_b.get(ib)) {
+            (Some(&a), Some(&b)) if a < b => {
+                ia += 1;
+                a
+            }
+            (_, Some(&b)) => {
+                ib += 1;
+                b
+            }
+            (Some(&a), None) => {
+                ia += 1;
+                a
+            }
+            (None, None) => return None,
+        };
+        Some(next)
+    });
     keep.fill(false);
     // blocked[i]: i is an accepted region or one of its ancestors (an upward-closed set);
     // inside[i]: i is known to lie inside an accepted region.
@@ -578,23 +1129,23 @@ fn disjoint(
     blocked.resize(nodes.len(), false);
     inside.clear();
     inside.resize(nodes.len(), false);
-    for key in cand {
+    for key in merged {
         let i = key as u32 as usize;
         if blocked[i] {
             continue;
         }
         // The first blocked ancestor: if it is not accepted itself, it holds an accepted
         // region in another branch, so none of its ancestors is accepted (they are disjoint).
-        let mut a = real_parent(nodes, i);
+        let mut a = real_parent(nodes, link, i);
         while a != NONE && !blocked[a as usize] && !inside[a as usize] {
-            a = real_parent(nodes, a as usize);
+            a = real_parent(nodes, link, a as usize);
         }
         if a != NONE && (keep[a as usize] || inside[a as usize]) {
             // Inside an accepted region: so is the path up to it.
             let mut b = i as u32;
             while b != a && !inside[b as usize] {
                 inside[b as usize] = true;
-                b = real_parent(nodes, b as usize);
+                b = real_parent(nodes, link, b as usize);
             }
             continue;
         }
@@ -602,7 +1153,7 @@ fn disjoint(
         let mut a = i as u32;
         while a != NONE && !blocked[a as usize] {
             blocked[a as usize] = true;
-            a = real_parent(nodes, a as usize);
+            a = real_parent(nodes, link, a as usize);
         }
     }
 }
@@ -782,6 +1333,16 @@ mod tests {
                     taken.sort();
                     assert!(taken.len() < want.len(), "nested regions exist");
                     assert_eq!(got_d, taken, "disjoint: seed {seed}, delta {delta}");
+                    // The same pick with the bands split anywhere (each band's unchanged
+                    // subtrees picked on their own).
+                    for mid in [1, 7, 10, 19] {
+                        let pd = MserParams { disjoint: true, ..p };
+                        let d = regions_split_at(&map, max, &pd, &mut s, true, mid);
+                        let mut split_d: Vec<(u16, Vec<usize>)> =
+                            d.iter().map(|r| (r.level, pixels_of(&s.q, w, h, r))).collect();
+                        split_d.sort();
+                        assert_eq!(split_d, taken, "disjoint: seed {seed}, seam {mid}");
+                    }
                 } else {
                     // Diversity only removes regions, and no kept region nests in another
                     // kept one of almost the same area.
