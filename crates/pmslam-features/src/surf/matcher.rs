@@ -210,32 +210,56 @@ fn scan(
         #[allow(unsafe_code)]
         return unsafe { scan_avx2(q, candidates, i, columns) };
     }
-    scan_body(q, candidates, i, columns)
+    scan_body(candidates, i, columns, |t| squared_distance(q, t))
 }
 
-/// [`scan_body`] compiled for AVX2 (the distance's eight lanes are one vector): the same
-/// operations in the same order, so the same bits.
+/// [`scan_body`] with [`squared_distance`]'s eight lanes as one AVX vector (the compiler
+/// leaves that loop scalar inside the scan): the same operations in the same order per lane
+/// and the same final sums, so the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[allow(unsafe_code)]
 fn scan_avx2(
     q: &[f32; DESCRIPTOR_LEN],
     candidates: &[(usize, &[f32; DESCRIPTOR_LEN])],
     i: usize,
     columns: &mut [(f32, usize)],
 ) -> (f32, f32, usize) {
-    scan_body(q, candidates, i, columns)
+    use std::arch::x86_64::{
+        __m256, _mm_add_ps, _mm_cvtss_f32, _mm_movehdup_ps, _mm_movehl_ps, _mm256_add_ps,
+        _mm256_castps256_ps128, _mm256_extractf128_ps, _mm256_loadu_ps, _mm256_mul_ps,
+        _mm256_setzero_ps, _mm256_sub_ps,
+    };
+    // SAFETY: each chunk holds eight f32 (unaligned loads).
+    let load = |c: &[f32]| -> __m256 { unsafe { _mm256_loadu_ps(c.as_ptr()) } };
+    let qv: [__m256; DESCRIPTOR_LEN / 8] = std::array::from_fn(|c| load(&q[8 * c..8 * c + 8]));
+    let distance = |t: &[f32; DESCRIPTOR_LEN]| -> f32 {
+        // acc[k] += d[k]², chunk by chunk, from 0 as in `squared_distance`.
+        let mut acc = _mm256_setzero_ps();
+        for (c, &qc) in qv.iter().enumerate() {
+            let d = _mm256_sub_ps(qc, load(&t[8 * c..8 * c + 8]));
+            acc = _mm256_add_ps(acc, _mm256_mul_ps(d, d));
+        }
+        // (acc0 + acc4), (acc1 + acc5), (acc2 + acc6), (acc3 + acc7), then summed left to right.
+        let p = _mm_add_ps(_mm256_castps256_ps128(acc), _mm256_extractf128_ps::<1>(acc));
+        let (p0, p1) = (_mm_cvtss_f32(p), _mm_cvtss_f32(_mm_movehdup_ps(p)));
+        let high = _mm_movehl_ps(p, p);
+        let (p2, p3) = (_mm_cvtss_f32(high), _mm_cvtss_f32(_mm_movehdup_ps(high)));
+        p0 + p1 + p2 + p3
+    };
+    scan_body(candidates, i, columns, distance)
 }
 
 #[inline(always)]
 fn scan_body(
-    q: &[f32; DESCRIPTOR_LEN],
     candidates: &[(usize, &[f32; DESCRIPTOR_LEN])],
     i: usize,
     columns: &mut [(f32, usize)],
+    distance: impl Fn(&[f32; DESCRIPTOR_LEN]) -> f32,
 ) -> (f32, f32, usize) {
     let (mut b1, mut b2, mut j1) = (f32::INFINITY, f32::INFINITY, usize::MAX);
     for &(j, t) in candidates {
-        let v = squared_distance(q, t);
+        let v = distance(t);
         if v < b1 {
             (b2, b1, j1) = (b1, v, j);
         } else if v < b2 {
