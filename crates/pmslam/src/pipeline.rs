@@ -127,7 +127,7 @@ impl Default for CostModel {
 
 /// The default coefficients (see [`CostModel`]): `cargo xtask calibrate fixtures/circle`.
 const CALIBRATED: [f64; TERMS] =
-    [3.569e-8, 7.773e-9, 1.202e-6, 1.793e-8, 3.820e-11, 4.482e-11, 1.156e-10];
+    [1.395e-8, 8.202e-9, 5.342e-6, 4.796e-9, 2.035e-11, 1.078e-10, 2.360e-10];
 
 impl CostModel {
     /// The coefficients as a vector, in the order of [`CostTerms::as_array`].
