@@ -767,40 +767,33 @@ fn refine_batch(integral: &IntegralImage, points: &mut [Keypoint], scale: bool, 
 /// AVX2, the rest in the scalar code (the same bits).
 fn dets_batch(integral: &IntegralImage, points: &[(f64, f64, f64)], out: &mut [f64]) {
     let (data, w, h) = (integral.data(), integral.width(), integral.height());
-    let mut done = 0;
-    for (pts, o) in points.chunks_exact(8).zip(out.chunks_exact_mut(8)) {
-        let lanes: [(f64, f64, f64); 8] = std::array::from_fn(|k| pts[k]);
-        let Some(d) = super::simd::det_lanes8(
-            data,
-            w,
-            h,
-            lanes.map(|p| p.0),
-            lanes.map(|p| p.1),
-            lanes.map(|p| p.2),
-        ) else {
-            break;
-        };
-        o.copy_from_slice(&d);
-        done += 8;
-    }
-    for (pts, o) in points[done..].chunks_exact(4).zip(out[done..].chunks_exact_mut(4)) {
-        let lanes: [(f64, f64, f64); 4] = std::array::from_fn(|k| pts[k]);
-        let Some(d) = super::simd::det_lanes(
-            data,
-            w,
-            h,
-            lanes.map(|p| p.0),
-            lanes.map(|p| p.1),
-            lanes.map(|p| p.2),
-        ) else {
-            break;
-        };
-        o.copy_from_slice(&d);
-        done += 4;
-    }
+    let mut done =
+        lanes_batch(points, out, |x, y, side| super::simd::det_lanes8(data, w, h, x, y, side));
+    done += lanes_batch(&points[done..], &mut out[done..], |x, y, side| {
+        super::simd::det_lanes(data, w, h, x, y, side)
+    });
     for (&(x, y, side), o) in points[done..].iter().zip(&mut out[done..]) {
         *o = det_at(integral, x, y, side);
     }
+}
+
+/// `kernel` on whole groups of `N` of `points` (lane `k`: x, y, side of point `k`) into
+/// `out`, until the points run out or the kernel declines (`None`); returns how many were done.
+fn lanes_batch<const N: usize>(
+    points: &[(f64, f64, f64)],
+    out: &mut [f64],
+    kernel: impl Fn([f64; N], [f64; N], [f64; N]) -> Option<[f64; N]>,
+) -> usize {
+    let mut done = 0;
+    for (pts, o) in points.chunks_exact(N).zip(out.chunks_exact_mut(N)) {
+        let lanes: [(f64, f64, f64); N] = std::array::from_fn(|k| pts[k]);
+        let Some(d) = kernel(lanes.map(|p| p.0), lanes.map(|p| p.1), lanes.map(|p| p.2)) else {
+            break;
+        };
+        o.copy_from_slice(&d);
+        done += N;
+    }
+    done
 }
 
 /// The quadratic fit of [`refine_position`]: `c0` at the point, `axes` at `(+-d, 0)`,
