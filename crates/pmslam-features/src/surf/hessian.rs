@@ -560,55 +560,6 @@ fn det_from_nodes(
     (dxx * norm) * (dyy * norm) - (w * dxy * norm).powi(2)
 }
 
-/// [`det_at`] at each `(x, y, side)`, four at a time with AVX2 (the same bits); `None` when
-/// the vector kernel is unavailable.
-fn dets_at_lanes<const N: usize>(
-    integral: &IntegralImage,
-    points: [(f64, f64, f64); N],
-) -> Option<[f64; N]> {
-    let mut out = [0.0f64; N];
-    if N == 9 {
-        // Eight lanes and the ninth in the scalar code, with AVX-512.
-        let lanes: [(f64, f64, f64); 8] = std::array::from_fn(|k| points[k]);
-        if let Some(dets) = super::simd::det_lanes8(
-            integral.data(),
-            integral.width(),
-            integral.height(),
-            lanes.map(|p| p.0),
-            lanes.map(|p| p.1),
-            lanes.map(|p| p.2),
-        ) {
-            out[..8].copy_from_slice(&dets);
-            let (x, y, side) = points[8];
-            out[8] = det_at(integral, x, y, side);
-            return Some(out);
-        }
-    }
-    // A last lone point costs less in the scalar code than a vector call.
-    let vector = if N % 4 == 1 { N - 1 } else { N };
-    for k in vector..N {
-        let (x, y, side) = points[k];
-        out[k] = det_at(integral, x, y, side);
-    }
-    for start in (0..vector).step_by(4) {
-        // Lanes past the end repeat the last point.
-        let lane = |k: usize| points[(start + k).min(vector - 1)];
-        let lanes: [(f64, f64, f64); 4] = std::array::from_fn(lane);
-        let dets = super::simd::det_lanes(
-            integral.data(),
-            integral.width(),
-            integral.height(),
-            lanes.map(|p| p.0),
-            lanes.map(|p| p.1),
-            lanes.map(|p| p.2),
-        )?;
-        for (o, d) in out[start..vector].iter_mut().zip(dets) {
-            *o = d;
-        }
-    }
-    Some(out)
-}
-
 /// Samples each side of the interpolated size in [`refined_scale`].
 const REFINE_SAMPLES: i32 = 4;
 /// Ratio of successive filter sizes in [`refined_scale`].
@@ -632,9 +583,7 @@ const REFINE_RATIO: f64 = 1.12;
 /// errors on those blobs, 0.670 on the pairs). Costs ~10 % of a frame (9 filters of 8 boxes
 /// per point).
 fn refined_scale(integral: &IntegralImage, p: &Keypoint) -> f32 {
-    let samples = scale_samples(p);
-    let dets = dets_at_lanes(integral, samples)
-        .unwrap_or_else(|| samples.map(|(x, y, side)| det_at(integral, x, y, side)));
+    let dets = scale_samples(p).map(|(x, y, side)| det_at(integral, x, y, side));
     scale_from_dets(p, &dets)
 }
 
@@ -695,9 +644,6 @@ fn refine_position(integral: &IntegralImage, p: &mut Keypoint) {
     let side = f64::from(p.scale) / f64::from(SIGMA_PER_FILTER_SIDE);
     let d = REFINE_STEP * f64::from(p.scale);
     let (x, y) = (f64::from(p.x), f64::from(p.y));
-    if let Some(v) = dets_at_lanes(integral, position_samples(p)) {
-        return position_from_dets(p, &v);
-    }
     // The nine evaluations share three columns and three rows of axis lookups.
     let offsets = filter_offsets(side);
     let nodes: [_; 3] = std::array::from_fn(|k| {
@@ -1134,9 +1080,6 @@ mod tests {
                 (next() * 130.0 - 15.0, next() * 110.0 - 15.0, 3.0 + next() * 60.0)
             });
             let want = points.map(|(x, y, side)| det_at(&integral, x, y, side));
-            if let Some(got) = dets_at_lanes(&integral, points) {
-                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{points:?}");
-            }
             // The batched path: 8 + 1 and 4 + 4 + 1 lanes.
             let mut got = [0.0f64; 9];
             dets_batch(&integral, &points, &mut got);
