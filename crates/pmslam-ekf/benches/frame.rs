@@ -19,12 +19,10 @@
 //! the bandwidth bound (20 × the copy time, i.e. touching the covariance once per measurement).
 #![allow(missing_docs)]
 
+mod common;
+
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
-use nalgebra::Vector2;
-use pmslam_ekf::model::observe;
-use pmslam_ekf::{Ekf, EkfConfig, Measurement, Odometry, Pose2};
-use rand::{Rng, SeedableRng};
-use rand_pcg::Pcg64;
+use pmslam_ekf::{Ekf, Measurement};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -32,7 +30,6 @@ const MEASUREMENTS_PER_FRAME: usize = 20;
 const MAP_SIZES: [usize; 3] = [50, 200, 1000];
 /// Landmarks and measurements per frame of the large case (the SURF-only replay's regime).
 const LARGE: (usize, usize) = (2000, 300);
-const R: [[f64; 2]; 2] = [[0.004, 0.0005], [0.0005, 0.002]];
 
 /// A filter with `landmarks` landmarks, built the way a traverse builds it (augment after
 /// predicts), and a frame of 20 measurements spread over the state.
@@ -42,35 +39,9 @@ fn setup(landmarks: usize) -> (Ekf, Vec<Measurement>) {
 
 /// [`setup`] with `per_frame` measurements (at most one per landmark).
 fn setup_with(landmarks: usize, per_frame: usize) -> (Ekf, Vec<Measurement>) {
-    let mut rng = Pcg64::seed_from_u64(landmarks as u64);
-    let config = EkfConfig { gate_nis: None, ..EkfConfig::default() };
-    let mut ekf = Ekf::new(
-        config,
-        Pose2::new(0.0, 0.0, 0.0),
-        [[1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-5]],
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    for id in 0..landmarks as u64 {
-        if id % 10 == 0 {
-            ekf.predict(Odometry::new(0.3, 0.0, 0.02)).unwrap_or_else(|e| panic!("{e}"));
-        }
-        let m = Measurement {
-            id,
-            p_landmark_in_rover: [rng.random_range(2.0..8.0), rng.random_range(-2.0..2.0)],
-            covariance: R,
-        };
-        ekf.augment(&m).unwrap_or_else(|e| panic!("{e}"));
-    }
-    let pose = ekf.world_from_rover();
-    let step = landmarks / per_frame;
-    let frame = (0..per_frame)
-        .map(|k| {
-            let id = (k * step) as u64;
-            let l = ekf.p_landmark_in_world(id).unwrap_or_else(|| panic!("landmark {id}"));
-            let z = observe(pose, Vector2::new(l[0], l[1]));
-            Measurement { id, p_landmark_in_rover: [z.x + 0.01, z.y - 0.01], covariance: R }
-        })
-        .collect();
+    let (ekf, frame) =
+        common::map_and_frame(landmarks, per_frame).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(frame.len(), per_frame, "one measurement per landmark at most");
     (ekf, frame)
 }
 
