@@ -24,8 +24,9 @@ struct Args {
     images: Vec<PathBuf>,
     out: PathBuf,
     params: SurfParams,
-    /// `surf` or `saliency` (blobs: centroid, equivalent radius, mean saliency; no descriptors).
-    detector: String,
+    /// `--detector surf` or `saliency` (blobs: centroid, equivalent radius, mean saliency; no
+    /// descriptors).
+    detector: Detector,
 }
 
 fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> anyhow::Result<&'a str> {
@@ -69,16 +70,16 @@ fn parse(args: &[String]) -> anyhow::Result<Args> {
             image => images.push(PathBuf::from(image)),
         }
     }
-    match detector.as_deref() {
-        Some("surf" | "saliency") => {}
+    let detector = match detector.as_deref() {
+        Some("surf") => Detector::Surf,
+        Some("saliency") => Detector::Saliency,
         Some(other) => bail!("unknown detector {other} (available: surf, saliency)\n{USAGE}"),
         None => bail!("--detector is required\n{USAGE}"),
-    }
+    };
     let out = out.with_context(|| format!("--out is required\n{USAGE}"))?;
     if images.is_empty() {
         bail!("no images given\n{USAGE}");
     }
-    let detector = detector.unwrap_or_default();
     Ok(Args { images, out, params, detector })
 }
 
@@ -93,8 +94,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         saliency: SaliencyParams::default(),
         ..FeaturesConfig::default()
     };
-    let detector = if args.detector == "saliency" { Detector::Saliency } else { Detector::Surf };
-    write_features(detector, &features, &args.images, &args.out, |w| {
+    write_features(args.detector, &features, &args.images, &args.out, |w| {
         eprintln!("{}: {} features", w.image.display(), w.features);
     })?;
     Ok(())
