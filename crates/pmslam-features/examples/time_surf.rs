@@ -19,16 +19,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut detect_ms = Vec::new();
     let mut describe_ms = Vec::new();
     let mut n = 0;
-    for _ in 0..iterations {
-        let t0 = Instant::now();
-        let mut kps = surf.detect(&img);
-        let t1 = Instant::now();
-        let desc = surf.describe(&mut kps);
-        let t2 = Instant::now();
-        n = desc.len();
-        detect_ms.push((t1 - t0).as_secs_f64() * 1e3);
-        describe_ms.push((t2 - t1).as_secs_f64() * 1e3);
-    }
+    // Inside the pool (as the criterion bench): the parallel loops then start on a worker
+    // instead of paying a cross-thread wake-up each.
+    let pool = rayon::ThreadPoolBuilder::new().build()?;
+    pool.install(|| {
+        for _ in 0..iterations {
+            let t0 = Instant::now();
+            let mut kps = surf.detect(&img);
+            let t1 = Instant::now();
+            let desc = surf.describe(&mut kps);
+            let t2 = Instant::now();
+            n = desc.len();
+            detect_ms.push((t1 - t0).as_secs_f64() * 1e3);
+            describe_ms.push((t2 - t1).as_secs_f64() * 1e3);
+        }
+    });
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         (v[v.len() / 2], v[0])
@@ -39,7 +44,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{} points; detect {d:.2} ms (min {dmin:.2}), describe {e:.2} ms (min {emin:.2}), total median {:.2} ms, {} threads",
         n,
         d + e,
-        rayon::current_num_threads()
+        pool.current_num_threads()
     );
     Ok(())
 }

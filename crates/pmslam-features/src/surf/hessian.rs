@@ -897,36 +897,110 @@ fn fill_layer(layer: &mut Layer, integral: &IntegralImage, phases: &PhaseTable, 
     };
     let (cols_xx, cols_yy, cols_xy) =
         ([-o, -hm, hm + 1, o + 1].map(col), [-l + 1, l].map(col), [-l, 0, 1, l + 1].map(col));
-    layer.det.par_chunks_mut(cols).enumerate().skip(k_lo).take(ky_hi + 1 - k_lo).for_each(
-        |(j, out)| {
+    // The entries of each combined row (see `RowSums`) that the taps read.
+    let spans = [Spans::new(&cols_xx, n), Spans::new(&cols_yy, n), Spans::new(&cols_xy, n)];
+    let taps = Taps { xx: cols_xx, yy: cols_yy, xy: cols_xy, n };
+    layer.det.par_chunks_mut(cols).enumerate().skip(k_lo).take(ky_hi + 1 - k_lo).for_each_init(
+        || RowSums::new(row_len),
+        |sums, (j, out)| {
             let y = (j * step) as isize;
-            // The `n` entries of table row `y + r` at columns `x_start + c + i step`.
-            let at = |r: isize, c: usize| -> &[u32] {
-                let start = (y + r) as usize * row_len + c;
-                &data[start..start + n]
+            // Table row `y + r`.
+            let row = |r: isize| -> &[u32] {
+                let start = (y + r) as usize * row_len;
+                &data[start..start + row_len]
             };
-            let dxx = [-l + 1, l].map(|r| cols_xx.map(|c| at(r, c)));
-            let dyy = [-o, -hm, hm + 1, o + 1].map(|r| cols_yy.map(|c| at(r, c)));
-            let dxy = [-l, 0, 1, l + 1].map(|r| cols_xy.map(|c| at(r, c)));
+            let rows = TapRows {
+                xx: [row(-l + 1), row(l)],
+                yy: [row(-o), row(-hm), row(hm + 1), row(o + 1)],
+                xy: [row(-l), row(0), row(1), row(l + 1)],
+            };
             let out = &mut out[k_lo..k_lo + n];
-            fill_row(avx2, out, &dxx, &dyy, &dxy, inv_area);
+            fill_row(avx2, out, &rows, &spans, &taps, sums, inv_area);
         },
     );
 }
 
-/// Row slices of one layer row (see [`fill_layer`]): `[row][column]` table taps, each the
-/// `n` entries of one table row at one column offset.
-type Taps<'a, const R: usize, const C: usize> = [[&'a [u32]; C]; R];
+/// Up to four disjoint ranges `[start, end)` of a table row: the union of `[c, c + n)` over
+/// the tap columns `c` of one filter.
+#[derive(Debug, Clone, Copy)]
+struct Spans {
+    ranges: [(usize, usize); 4],
+    len: usize,
+}
 
-/// One row of a layer from its table taps: the box sums of `Dxx` (rows `-l + 1`, `l`;
-/// columns `-o`, `-hm`, `hm + 1`, `o + 1`), `Dyy` (the transpose) and `Dxy` (rows and
-/// columns `-l`, `0`, `1`, `l + 1`), then the determinant. Runs the AVX2 build when `avx2`.
+impl Spans {
+    fn new(cols: &[usize], n: usize) -> Self {
+        let mut sorted = [0usize; 4];
+        sorted[..cols.len()].copy_from_slice(cols);
+        let sorted = &mut sorted[..cols.len()];
+        sorted.sort_unstable();
+        let mut spans = Self { ranges: [(0, 0); 4], len: 0 };
+        for &c in sorted.iter() {
+            match spans.ranges[..spans.len].last_mut() {
+                Some(last) if c <= last.1 => last.1 = last.1.max(c + n),
+                _ => {
+                    spans.ranges[spans.len] = (c, c + n);
+                    spans.len += 1;
+                }
+            }
+        }
+        spans
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.ranges[..self.len].iter().copied()
+    }
+}
+
+/// Where one layer row's taps start within a (phase-split) table row, and how many there are:
+/// `Dxx` columns `-o`, `-hm`, `hm + 1`, `o + 1`; `Dyy` columns `-l + 1`, `l`; `Dxy` columns
+/// `-l`, `0`, `1`, `l + 1` (relative to the centre pixel).
+#[derive(Debug, Clone, Copy)]
+struct Taps {
+    xx: [usize; 4],
+    yy: [usize; 2],
+    xy: [usize; 4],
+    n: usize,
+}
+
+/// The table rows one layer row reads: `Dxx` rows `-l + 1`, `l`; `Dyy` rows `-o`, `-hm`,
+/// `hm + 1`, `o + 1`; `Dxy` rows `-l`, `0`, `1`, `l + 1` (relative to the centre row).
+struct TapRows<'a> {
+    xx: [&'a [u32]; 2],
+    yy: [&'a [u32]; 4],
+    xy: [&'a [u32]; 4],
+}
+
+/// Each filter's table rows combined with its row weights, entry by entry (wrapping `u32`,
+/// exact for the box sums they end in; see `IntegralImage`): every box of a filter spans the
+/// same rows, so its box sums are differences of one combined row at the tap columns.
+/// `xx = T[l] - T[-l + 1]`, `yy = (T[o + 1] - T[-o]) - 3 (T[hm + 1] - T[-hm])`,
+/// `xy = (T[0] - T[-l]) - (T[l + 1] - T[1])`.
+#[derive(Debug, Clone)]
+struct RowSums {
+    xx: Vec<u32>,
+    yy: Vec<u32>,
+    xy: Vec<u32>,
+}
+
+impl RowSums {
+    fn new(row_len: usize) -> Self {
+        Self { xx: vec![0; row_len], yy: vec![0; row_len], xy: vec![0; row_len] }
+    }
+}
+
+/// One row of a layer: the combined rows (see [`RowSums`]) over the spans the taps read,
+/// then per grid point the box sums `Dxx = (xx[o + 1] - xx[-o]) - 3 (xx[hm + 1] - xx[-hm])`,
+/// `Dyy = yy[l] - yy[-l + 1]`, `Dxy = (xy[0] - xy[-l]) - (xy[l + 1] - xy[1])` (the same
+/// integers as the four-corner box sums) and the determinant. Runs the AVX2 build when
+/// `avx2`.
 fn fill_row(
     avx2: bool,
     out: &mut [f32],
-    dxx: &Taps<'_, 2, 4>,
-    dyy: &Taps<'_, 4, 2>,
-    dxy: &Taps<'_, 4, 4>,
+    rows: &TapRows<'_>,
+    spans: &[Spans; 3],
+    taps: &Taps,
+    sums: &mut RowSums,
     inv_area: f32,
 ) {
     #[cfg(target_arch = "x86_64")]
@@ -934,12 +1008,12 @@ fn fill_row(
         #[allow(unsafe_code)]
         // SAFETY: `avx2` is `simd::avx2()`, true only when AVX2 was detected at run time.
         unsafe {
-            fill_row_avx2(out, dxx, dyy, dxy, inv_area);
+            fill_row_avx2(out, rows, spans, taps, sums, inv_area);
         }
         return;
     }
     let _ = avx2;
-    fill_row_body(out, dxx, dyy, dxy, inv_area);
+    fill_row_body(out, rows, spans, taps, sums, inv_area);
 }
 
 /// [`fill_row_body`] compiled for AVX2 (eight lanes where SSE2 has four; same bits).
@@ -947,48 +1021,62 @@ fn fill_row(
 #[target_feature(enable = "avx2")]
 fn fill_row_avx2(
     out: &mut [f32],
-    dxx: &Taps<'_, 2, 4>,
-    dyy: &Taps<'_, 4, 2>,
-    dxy: &Taps<'_, 4, 4>,
+    rows: &TapRows<'_>,
+    spans: &[Spans; 3],
+    taps: &Taps,
+    sums: &mut RowSums,
     inv_area: f32,
 ) {
-    fill_row_body(out, dxx, dyy, dxy, inv_area);
+    fill_row_body(out, rows, spans, taps, sums, inv_area);
 }
 
 #[inline(always)]
 fn fill_row_body(
     out: &mut [f32],
-    dxx: &Taps<'_, 2, 4>,
-    dyy: &Taps<'_, 4, 2>,
-    dxy: &Taps<'_, 4, 4>,
+    rows: &TapRows<'_>,
+    spans: &[Spans; 3],
+    taps: &Taps,
+    sums: &mut RowSums,
     inv_area: f32,
 ) {
-    let n = out.len();
+    for (a, b) in spans[0].iter() {
+        let [t, u] = rows.xx.map(|r| &r[a..b]);
+        for ((s, &t), &u) in sums.xx[a..b].iter_mut().zip(t).zip(u) {
+            *s = u.wrapping_sub(t);
+        }
+    }
+    for (a, b) in spans[1].iter() {
+        let [t0, t1, u1, u0] = rows.yy.map(|r| &r[a..b]);
+        for ((((s, &t0), &t1), &u1), &u0) in
+            sums.yy[a..b].iter_mut().zip(t0).zip(t1).zip(u1).zip(u0)
+        {
+            *s = u0.wrapping_sub(t0).wrapping_sub(u1.wrapping_sub(t1).wrapping_mul(3));
+        }
+    }
+    for (a, b) in spans[2].iter() {
+        let [t0, m0, m1, u1] = rows.xy.map(|r| &r[a..b]);
+        for ((((s, &t0), &m0), &m1), &u1) in
+            sums.xy[a..b].iter_mut().zip(t0).zip(m0).zip(m1).zip(u1)
+        {
+            *s = m0.wrapping_sub(t0).wrapping_sub(u1.wrapping_sub(m1));
+        }
+    }
+    let n = taps.n;
+    let out = &mut out[..n];
     // Equal lengths: no bounds checks in the loop, which vectorises.
-    let xx = dxx.map(|r| r.map(|t| &t[..n]));
-    let yy = dyy.map(|r| r.map(|t| &t[..n]));
-    let xy = dxy.map(|r| r.map(|t| &t[..n]));
+    let xx = taps.xx.map(|c| &sums.xx[c..c + n]);
+    let yy = taps.yy.map(|c| &sums.yy[c..c + n]);
+    let xy = taps.xy.map(|c| &sums.xy[c..c + n]);
     let wxy = HESSIAN_DXY_WEIGHT * HESSIAN_DXY_WEIGHT;
     for i in 0..n {
-        // Box sum between table rows `top`, `bot` and columns `c0`, `c1` (wrapping u32 is
-        // exact; see `IntegralImage`), as i32.
-        let b = |top: &[&[u32]], bot: &[&[u32]], c0: usize, c1: usize| -> i32 {
-            bot[c1][i].wrapping_sub(bot[c0][i]).wrapping_sub(top[c1][i]).wrapping_add(top[c0][i])
-                as i32
-        };
         // Dxx: three lobes (+1, -2, +1) = whole - 3 * middle; Dyy: the transpose.
-        let sxx = b(&xx[0], &xx[1], 0, 3).wrapping_sub(b(&xx[0], &xx[1], 1, 2).wrapping_mul(3));
-        let col = |r: usize, c: usize| yy[r][c];
-        let ty = [col(0, 0), col(0, 1)];
-        let by = [col(3, 0), col(3, 1)];
-        let tm = [col(1, 0), col(1, 1)];
-        let bm = [col(2, 0), col(2, 1)];
-        let syy = b(&ty, &by, 0, 1).wrapping_sub(b(&tm, &bm, 0, 1).wrapping_mul(3));
+        let sxx = xx[3][i]
+            .wrapping_sub(xx[0][i])
+            .wrapping_sub(xx[2][i].wrapping_sub(xx[1][i]).wrapping_mul(3)) as i32;
+        let syy = yy[1][i].wrapping_sub(yy[0][i]) as i32;
         // Dxy: four l x l quadrants around the centre, one pixel apart (+, -, -, +).
-        let sxy = b(&xy[0], &xy[1], 0, 1)
-            .wrapping_sub(b(&xy[0], &xy[1], 2, 3))
-            .wrapping_sub(b(&xy[2], &xy[3], 0, 1))
-            .wrapping_add(b(&xy[2], &xy[3], 2, 3));
+        let sxy =
+            xy[1][i].wrapping_sub(xy[0][i]).wrapping_sub(xy[3][i].wrapping_sub(xy[2][i])) as i32;
         let fxx = sxx as f32 * inv_area;
         let fyy = syy as f32 * inv_area;
         let fxy = sxy as f32 * inv_area;
@@ -1061,8 +1149,48 @@ mod tests {
                 fill_layer(&mut layer, &integral, &phases, false);
                 assert!(fast.det.iter().zip(&layer.det).all(|(a, b)| a.to_bits() == b.to_bits()));
                 assert!(layer.det.iter().any(|&v| v != 0.0));
+                // And both equal the four-corner box sums of each filter, point by point.
+                let want = boxed_layer(&integral, fast.side, fast.step, fast.cols, fast.rows);
+                assert!(fast.det.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
             }
         }
+    }
+
+    /// The determinant layer of filter side `side` on the grid of `step` straight from the
+    /// definition: each lobe a [`IntegralImage::box_sum`], 0 where the filter leaves the image.
+    fn boxed_layer(
+        integral: &IntegralImage,
+        side: usize,
+        step: usize,
+        cols: usize,
+        rows: usize,
+    ) -> Vec<f32> {
+        let (w, h) = (integral.width() as isize, integral.height() as isize);
+        let (l, o) = ((side / 3) as isize, (side / 2) as isize);
+        let hm = (l - 1) / 2;
+        let b = |x0, y0, x1, y1| i64::from(integral.box_sum(x0, y0, x1, y1));
+        let inv_area = 1.0 / (255.0 * (side * side) as f32);
+        let wxy = HESSIAN_DXY_WEIGHT * HESSIAN_DXY_WEIGHT;
+        let mut out = vec![0.0f32; cols * rows];
+        for j in 0..rows {
+            for i in 0..cols {
+                let (x, y) = ((i * step) as isize, (j * step) as isize);
+                if x - o < 0 || y - o < 0 || x + o > w - 1 || y + o > h - 1 {
+                    continue;
+                }
+                let dxx = b(x - o, y - l + 1, x + o + 1, y + l)
+                    - 3 * b(x - hm, y - l + 1, x + hm + 1, y + l);
+                let dyy = b(x - l + 1, y - o, x + l, y + o + 1)
+                    - 3 * b(x - l + 1, y - hm, x + l, y + hm + 1);
+                let dxy = b(x - l, y - l, x, y)
+                    - b(x + 1, y - l, x + l + 1, y)
+                    - b(x - l, y + 1, x, y + l + 1)
+                    + b(x + 1, y + 1, x + l + 1, y + l + 1);
+                let [fxx, fyy, fxy] = [dxx, dyy, dxy].map(|v| v as f32 * inv_area);
+                out[j * cols + i] = fxx * fyy - wxy * fxy * fxy;
+            }
+        }
+        out
     }
 
     #[test]

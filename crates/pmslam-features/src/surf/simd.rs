@@ -129,22 +129,29 @@ fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
     };
     // `descriptor::corner_at` on eight table indices.
     let corner = |k: __m256i, fu: __m256, fv: __m256| -> (__m256i, __m256) {
-        // Lanes 0, 1, 4, 5 gather into `lo`, 2, 3, 6, 7 into `hi` (pairs [entry k, k + 1]),
-        // so the even and odd entries of (lo, hi) per 128-bit half are lanes 0..8 in order.
-        let k = _mm256_permute4x64_epi64::<0b11_01_10_00>(k);
-        let (lo, hi) = (_mm256_castsi256_si128(k), _mm256_extracti128_si256::<1>(k));
+        // Lanes 0, 1, 4, 5 load into `t0` / `b0`, 2, 3, 6, 7 into `t1` / `b1` (pairs [entry
+        // k, k + 1]), so the even and odd entries of (t0, t1) per 128-bit half are lanes 0..8
+        // in order. Scalar loads: on this Zen 4 they beat `vpgatherdq` (describe 4.34 -> 3.88
+        // ms per frame of 1000 points; AVX-512's eight-element gathers were slower still).
+        let mut idx = [0i32; 8];
+        // SAFETY: `idx` holds eight i32 (unaligned store).
+        unsafe { _mm256_storeu_si256(idx.as_mut_ptr().cast(), k) };
         // SAFETY: every index is `ky * stride + kx` with `0 <= kx <= width - 1` and
         // `0 <= ky <= height - 1` (clamped by `axis`), so `k + stride + 1 <= (height + 1) *
-        // stride - 1 < data.len()`: each 8-byte element (entries k, k + 1 from `d`, or
-        // k + stride, k + stride + 1) lies inside `d`; AVX2 is enabled in this function.
-        let (t0, t1, b0, b1) = unsafe {
-            (
-                _mm256_i32gather_epi64::<4>(top, lo),
-                _mm256_i32gather_epi64::<4>(top, hi),
-                _mm256_i32gather_epi64::<4>(bottom, lo),
-                _mm256_i32gather_epi64::<4>(bottom, hi),
+        // stride - 1 < data.len()`: each 8-byte read (entries k, k + 1 from `d`, or
+        // k + stride, k + stride + 1) lies inside `d`.
+        let pair =
+            |base: *const i64, k: i32| unsafe { base.byte_add(4 * k as usize).read_unaligned() };
+        let four = |base: *const i64, [p, q, r, s]: [usize; 4]| {
+            _mm256_set_epi64x(
+                pair(base, idx[s]),
+                pair(base, idx[r]),
+                pair(base, idx[q]),
+                pair(base, idx[p]),
             )
         };
+        let (t0, t1) = (four(top, [0, 1, 4, 5]), four(top, [2, 3, 6, 7]));
+        let (b0, b1) = (four(bottom, [0, 1, 4, 5]), four(bottom, [2, 3, 6, 7]));
         let even = |x: __m256i, y: __m256i| {
             _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
                 _mm256_castsi256_ps(x),
@@ -664,19 +671,27 @@ fn gradient_sum_avx2(
         let mut base0 = 0u32;
         for h in 0..2 {
             let k = _mm256_add_epi32(ci[h], _mm256_set1_epi32(row));
-            let k = _mm256_permute4x64_epi64::<0b11_01_10_00>(k);
-            let (lo, hi) = (_mm256_castsi256_si128(k), _mm256_extracti128_si256::<1>(k));
+            // Scalar loads, as in `exact_cells_avx2`: lanes 0, 1, 4, 5 into `t0` / `b0`,
+            // 2, 3, 6, 7 into `t1` / `b1`.
+            let mut idx = [0i32; 8];
+            // SAFETY: `idx` holds eight i32 (unaligned store).
+            unsafe { _mm256_storeu_si256(idx.as_mut_ptr().cast(), k) };
             // SAFETY: `k = iv * stride + iu` with `iu < width`, `iv < height` (checked by
             // `gradient_sum`), so `k + stride + 1 < (height + 1) * stride = data.len()`: each
-            // 8-byte element (entries k, k + 1 of `data` or of `data[stride..]`) is inside.
-            let (t0, t1, b0, b1) = unsafe {
-                (
-                    _mm256_i32gather_epi64::<4>(top, lo),
-                    _mm256_i32gather_epi64::<4>(top, hi),
-                    _mm256_i32gather_epi64::<4>(bottom, lo),
-                    _mm256_i32gather_epi64::<4>(bottom, hi),
+            // 8-byte read (entries k, k + 1 of `data` or of `data[stride..]`) is inside.
+            let pair = |base: *const i64, k: i32| unsafe {
+                base.byte_add(4 * k as usize).read_unaligned()
+            };
+            let four = |base: *const i64, [p, q, r, s]: [usize; 4]| {
+                _mm256_set_epi64x(
+                    pair(base, idx[s]),
+                    pair(base, idx[r]),
+                    pair(base, idx[q]),
+                    pair(base, idx[p]),
                 )
             };
+            let (t0, t1) = (four(top, [0, 1, 4, 5]), four(top, [2, 3, 6, 7]));
+            let (b0, b1) = (four(bottom, [0, 1, 4, 5]), four(bottom, [2, 3, 6, 7]));
             let even = |x: __m256i, y: __m256i| {
                 _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
                     _mm256_castsi256_ps(x),
@@ -815,9 +830,24 @@ fn at_node_pd8(
     // from entry `stride` on, and node indices clamped to `0..=width - 1` and
     // `0..=height - 1` (`axis_pd8`), so `k + stride + 1 <= (height + 1) * stride - 1 <
     // data.len()`: every 8-byte element (entries k, k + 1 of either) lies inside the table.
-    let (top, bottom) = unsafe {
-        (_mm512_i64gather_epi64::<4>(k, ptrs[0]), _mm512_i64gather_epi64::<4>(k, ptrs[1]))
+    // Scalar loads, as in `exact_cells_avx2` (faster than the gathers on Zen 4).
+    let mut idx = [0i64; 8];
+    // SAFETY: `idx` holds eight i64 (unaligned store).
+    unsafe { _mm512_storeu_si512(idx.as_mut_ptr().cast(), k) };
+    let pair = |base: *const i64, k: i64| unsafe { base.byte_add(4 * k as usize).read_unaligned() };
+    let eight = |base: *const i64| {
+        _mm512_set_epi64(
+            pair(base, idx[7]),
+            pair(base, idx[6]),
+            pair(base, idx[5]),
+            pair(base, idx[4]),
+            pair(base, idx[3]),
+            pair(base, idx[2]),
+            pair(base, idx[1]),
+            pair(base, idx[0]),
+        )
     };
+    let (top, bottom) = (eight(ptrs[0]), eight(ptrs[1]));
     // [k, k + 1] pairs: the low and high halves of each 64-bit lane.
     let (a, b) = (_mm512_cvtepi64_epi32(top), _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(top)));
     let (c, e) =
