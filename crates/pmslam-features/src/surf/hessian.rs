@@ -184,14 +184,14 @@ impl<'a> View<'a> {
 
 /// The Fast-Hessian detector with its reusable response layers.
 ///
-/// Runs on the current rayon pool (rows of each layer and of the suppression in parallel);
-/// install a one-thread pool to run it single-threaded.
+/// Runs on the current rayon pool (independent layers, rows of each layer and of the
+/// suppression in parallel); install a one-thread pool to run it single-threaded.
 #[derive(Debug, Clone)]
 pub struct FastHessian {
     params: HessianParams,
     layers: Vec<Layer>,
-    /// The integral table split by column phase for the current octave's step (> 1).
-    phases: PhaseTable,
+    /// Per octave, the integral table split by column phase for its step (unused at step 1).
+    phases: Vec<PhaseTable>,
 }
 
 /// Filter side of layer `i` of octave `o`.
@@ -207,7 +207,7 @@ impl FastHessian {
     /// When a parameter is out of range (see [`HessianParams::validate`]).
     pub fn new(params: HessianParams) -> Result<Self, FeatureError> {
         params.validate()?;
-        Ok(Self { params, layers: Vec::new(), phases: PhaseTable::default() })
+        Ok(Self { params, layers: Vec::new(), phases: Vec::new() })
     }
 
     /// The parameters.
@@ -235,11 +235,7 @@ impl FastHessian {
         if w < BASE_FILTER_SIDE + 2 || h < BASE_FILTER_SIDE + 2 {
             return Vec::new();
         }
-        self.compute_layers(integral);
-        let mut points: Vec<Keypoint> = Vec::new();
-        for octave in 0..self.params.octaves {
-            self.suppress_octave(integral, octave, &mut points);
-        }
+        let mut points = self.layers_and_maxima(integral);
         points.sort_by(|a, b| b.response.total_cmp(&a.response));
         if let Some(n) = self.params.max_points {
             points.truncate(n);
@@ -267,23 +263,89 @@ impl FastHessian {
         points
     }
 
-    fn compute_layers(&mut self, integral: &IntegralImage) {
+    /// Fills the layers and returns the interpolated maxima, octave by octave (each in row
+    /// order). Independent work runs side by side: the first octave's layers with the phase
+    /// tables of the others, its suppression with their layers, then the remaining
+    /// suppressions.
+    fn layers_and_maxima(&mut self, integral: &IntegralImage) -> Vec<Keypoint> {
+        let octaves = self.params.octaves;
+        self.prepare_layers(integral);
+        self.phases.resize_with(octaves, PhaseTable::default);
+        let avx2 = super::simd::avx2();
+        let initial_step = self.params.initial_step;
+        if initial_step > 1 {
+            // The first octave's layers need their table first.
+            self.phases[0].build(integral, initial_step);
+        }
+        let (first, rest) = self.layers.split_at_mut(LAYERS_PER_OCTAVE);
+        let (first_table, phases) = self.phases.split_at_mut(1);
+        let first_table = (initial_step > 1).then_some(&first_table[0]);
+        rayon::join(
+            || {
+                first
+                    .par_iter_mut()
+                    .for_each(|layer| fill_layer(layer, integral, first_table, avx2))
+            },
+            || {
+                phases.par_iter_mut().enumerate().for_each(|(k, table)| {
+                    let step = initial_step << (k + 1);
+                    if step > 1 {
+                        table.build(integral, step);
+                    }
+                });
+            },
+        );
+        let phases = &self.phases;
+        let table = |octave: usize| {
+            let step = initial_step << octave;
+            (step > 1).then(|| &phases[octave])
+        };
+        let params = &self.params;
+        let (first, rest) = (&*first, rest);
+        // The layers past the first octave's, by octave: two each.
+        let (first_points, ()) = rayon::join(
+            || suppress_octave(params, integral, 0, Self::octave_layers(first, &[], 0)),
+            || {
+                rest.par_chunks_mut(2).enumerate().for_each(|(k, pair)| {
+                    let phases = table(k + 1);
+                    pair.par_iter_mut().for_each(|layer| fill_layer(layer, integral, phases, avx2));
+                });
+            },
+        );
+        let rest = &*rest;
+        let later: Vec<Vec<Keypoint>> = (1..octaves)
+            .into_par_iter()
+            .map(|o| suppress_octave(params, integral, o, Self::octave_layers(first, rest, o)))
+            .collect();
+        let mut points = first_points;
+        points.extend(later.into_iter().flatten());
+        points
+    }
+
+    /// The four layers of `octave` from the first octave's (`first`) and the later ones
+    /// (`rest`, as in `self.layers`).
+    fn octave_layers<'a>(first: &'a [Layer], rest: &'a [Layer], octave: usize) -> [&'a Layer; 4] {
+        std::array::from_fn(|i| {
+            let k = Self::layer_index(octave, i);
+            if k < LAYERS_PER_OCTAVE { &first[k] } else { &rest[k - LAYERS_PER_OCTAVE] }
+        })
+    }
+
+    /// Sets each layer's geometry for this image; a layer whose geometry changed is cleared
+    /// (`fill_layer` writes the same interior for the same geometry, so the zero border left
+    /// from the last frame is still valid: clearing the whole layer, a serial memset, is only
+    /// needed when the geometry changes).
+    fn prepare_layers(&mut self, integral: &IntegralImage) {
         let (w, h) = (integral.width(), integral.height());
-        let n_layers = 4 + 2 * (self.params.octaves - 1);
+        let n_layers = LAYERS_PER_OCTAVE + 2 * (self.params.octaves - 1);
         self.layers.resize_with(n_layers, Layer::default);
         for octave in 0..self.params.octaves {
             let step = self.params.initial_step << octave;
             let first_new = if octave == 0 { 0 } else { 2 };
-            if step > 1 {
-                self.phases.build(integral, step);
-            }
             for i in first_new..LAYERS_PER_OCTAVE {
                 let layer = &mut self.layers[Self::layer_index(octave, i)];
                 let side = filter_side(octave, i);
                 let (cols, rows) = ((w - 1) / step + 1, (h - 1) / step + 1);
-                // fill_layer writes the same interior for the same geometry, so the zero
-                // border left from the last frame is still valid: clearing the whole layer
-                // (a serial memset) is only needed when the geometry changes.
                 let same = layer.side == side
                     && layer.step == step
                     && layer.image == (w, h)
@@ -297,63 +359,71 @@ impl FastHessian {
                     layer.det.clear();
                     layer.det.resize(cols * rows, 0.0);
                 }
-                fill_layer(layer, integral, &self.phases, super::simd::avx2());
             }
         }
     }
 
-    fn suppress_octave(&self, integral: &IntegralImage, octave: usize, out: &mut Vec<Keypoint>) {
-        let (w, h) = (integral.width(), integral.height());
-        let step = self.params.initial_step << octave;
-        let layers: [&Layer; 4] =
-            std::array::from_fn(|i| &self.layers[Self::layer_index(octave, i)]);
-        let margin = layers[3].side / 2 + step;
-        if w <= 2 * margin || h <= 2 * margin {
-            return;
-        }
-        // Octave grid indices whose 3x3 neighbourhood has all four filters inside the image.
-        let lo = margin.div_ceil(step);
-        let hi_x = (w - 1 - margin) / step;
-        let hi_y = (h - 1 - margin) / step;
-        if hi_x < lo || hi_y < lo {
-            return;
-        }
-        let threshold = self.params.threshold;
-        let max_offset = self.params.max_offset;
-        let rule = self.params.scale_interpolation;
-        let side_step = filter_side(octave, 1) - filter_side(octave, 0);
-        let views: [View<'_>; 4] = layers.map(|l| View::new(l, step));
-        let found: Vec<Keypoint> = (lo..=hi_y)
-            .into_par_iter()
-            .flat_map_iter(|j| {
-                let mut row_points = Vec::new();
-                let mut maxima = Vec::new();
-                let ctx = Context { integral, step, side_step, octave, max_offset, rule };
-                for m in 1..=2 {
-                    let rows = Neighbourhood::new(&views, m, j);
-                    maxima.clear();
-                    // Layers on the octave's own grid: the vector scan (same maxima).
-                    if !super::simd::row_maxima(
-                        &rows.rows,
-                        rows.ratio,
-                        lo,
-                        hi_x,
-                        threshold,
-                        &mut maxima,
-                    ) {
-                        maxima.extend((lo..=hi_x).filter(|&i| {
-                            let v = rows.centre(i);
-                            v > threshold && rows.is_maximum(i, v)
-                        }));
-                    }
-                    row_points
-                        .extend(maxima.iter().filter_map(|&i| interpolate(&ctx, &views, m, i, j)));
+    /// Fills every layer (as [`FastHessian::detect`] does before the suppression).
+    #[cfg(test)]
+    fn compute_layers(&mut self, integral: &IntegralImage) {
+        let _ = self.layers_and_maxima(integral);
+    }
+}
+
+/// The interpolated maxima of one octave (its four layers in `layers`), in row order.
+fn suppress_octave(
+    params: &HessianParams,
+    integral: &IntegralImage,
+    octave: usize,
+    layers: [&Layer; 4],
+) -> Vec<Keypoint> {
+    let (w, h) = (integral.width(), integral.height());
+    let step = params.initial_step << octave;
+    let margin = layers[3].side / 2 + step;
+    if w <= 2 * margin || h <= 2 * margin {
+        return Vec::new();
+    }
+    // Octave grid indices whose 3x3 neighbourhood has all four filters inside the image.
+    let lo = margin.div_ceil(step);
+    let hi_x = (w - 1 - margin) / step;
+    let hi_y = (h - 1 - margin) / step;
+    if hi_x < lo || hi_y < lo {
+        return Vec::new();
+    }
+    let threshold = params.threshold;
+    let max_offset = params.max_offset;
+    let rule = params.scale_interpolation;
+    let side_step = filter_side(octave, 1) - filter_side(octave, 0);
+    let views: [View<'_>; 4] = layers.map(|l| View::new(l, step));
+    (lo..=hi_y)
+        .into_par_iter()
+        .flat_map_iter(|j| {
+            let mut row_points = Vec::new();
+            let mut maxima = Vec::new();
+            let ctx = Context { integral, step, side_step, octave, max_offset, rule };
+            for m in 1..=2 {
+                let rows = Neighbourhood::new(&views, m, j);
+                maxima.clear();
+                // Layers on the octave's own grid: the vector scan (same maxima).
+                if !super::simd::row_maxima(
+                    &rows.rows,
+                    rows.ratio,
+                    lo,
+                    hi_x,
+                    threshold,
+                    &mut maxima,
+                ) {
+                    maxima.extend((lo..=hi_x).filter(|&i| {
+                        let v = rows.centre(i);
+                        v > threshold && rows.is_maximum(i, v)
+                    }));
                 }
                 row_points
-            })
-            .collect();
-        out.extend(found);
-    }
+                    .extend(maxima.iter().filter_map(|&i| interpolate(&ctx, &views, m, i, j)));
+            }
+            row_points
+        })
+        .collect()
 }
 
 /// Rows `j - 1, j, j + 1` of layers `m - 1, m, m + 1` (one row of the suppression): the
@@ -840,11 +910,14 @@ impl PhaseTable {
     }
 }
 
-/// One table row split into `S` phases of `phase` entries (`out.len() = S * phase`).
+/// One table row split into `S` phases of `phase` entries (`out.len() = S * phase`). With
+/// AVX2 (`S` = 2, 4, 8) whole blocks of eight columns per phase go through vector shuffles
+/// (`simd::split_blocks`), about 3x faster than this scalar scatter; the rest runs here.
 #[inline]
 fn split_row<const S: usize>(out: &mut [u32], src: &[u32], phase: usize) {
     let (whole, rest) = src.as_chunks::<S>();
-    for (q, chunk) in whole.iter().enumerate().take(phase) {
+    let done = super::simd::split_blocks(out, whole.as_flattened(), phase, S);
+    for (q, chunk) in whole.iter().enumerate().take(phase).skip(done) {
         for (p, &v) in chunk.iter().enumerate() {
             out[p * phase + q] = v;
         }
@@ -856,9 +929,14 @@ fn split_row<const S: usize>(out: &mut [u32], src: &[u32], phase: usize) {
 }
 
 /// Computes the determinant layer over every grid point whose filter lies inside the image
-/// (the others stay 0). `phases` is the table split for the layer's step (unused for step 1);
+/// (the others stay 0). `phases` is the table split for the layer's step (`None` for step 1);
 /// `avx2` (only when `simd::avx2()`) runs the AVX2 build of the rows.
-fn fill_layer(layer: &mut Layer, integral: &IntegralImage, phases: &PhaseTable, avx2: bool) {
+fn fill_layer(
+    layer: &mut Layer,
+    integral: &IntegralImage,
+    phases: Option<&PhaseTable>,
+    avx2: bool,
+) {
     let (w, h) = (integral.width(), integral.height());
     let side = layer.side;
     let step = layer.step;
@@ -878,12 +956,14 @@ fn fill_layer(layer: &mut Layer, integral: &IntegralImage, phases: &PhaseTable, 
     // Eq. (area normalisation): responses divided by L^2, intensities by 255.
     let inv_area = 1.0 / (255.0 * (side * side) as f32);
     let cols = layer.cols;
-    let (data, row_len, phase) = if step == 1 {
-        (integral.data(), integral.stride(), 0)
-    } else {
-        debug_assert_eq!(phases.step, step);
-        (&phases.data[..], phases.row, phases.phase)
+    let (data, row_len, phase) = match phases {
+        None => (integral.data(), integral.stride(), 0),
+        Some(phases) => {
+            debug_assert_eq!(phases.step, step);
+            (&phases.data[..], phases.row, phases.phase)
+        }
     };
+    debug_assert_eq!(phases.is_none(), step == 1);
     let x_start = k_lo * step;
     let half_mid = (l - 1) / 2;
     let (l, o, hm) = (l as isize, o as isize, half_mid as isize);
@@ -1146,12 +1226,32 @@ mod tests {
                 }
                 let mut layer = fast.clone();
                 layer.det.iter_mut().for_each(|v| *v = 0.0);
-                fill_layer(&mut layer, &integral, &phases, false);
+                fill_layer(&mut layer, &integral, (fast.step > 1).then_some(&phases), false);
                 assert!(fast.det.iter().zip(&layer.det).all(|(a, b)| a.to_bits() == b.to_bits()));
                 assert!(layer.det.iter().any(|&v| v != 0.0));
                 // And both equal the four-corner box sums of each filter, point by point.
                 let want = boxed_layer(&integral, fast.side, fast.step, fast.cols, fast.rows);
                 assert!(fast.det.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+        }
+    }
+
+    #[test]
+    fn phase_tables_hold_every_column_of_their_phase() {
+        // Widths around the vector blocks (64 = 8 blocks of 8 at step 8) and steps with and
+        // without the vector split.
+        for w in [9, 15, 16, 17, 31, 63, 64, 65, 130, 301] {
+            let integral = noise(w, 12);
+            for step in [2, 3, 4, 6, 8] {
+                let mut table = PhaseTable::default();
+                table.build(&integral, step);
+                let stride = integral.stride();
+                for (r, row) in integral.data().chunks(stride).enumerate() {
+                    for (x, &v) in row.iter().enumerate() {
+                        let at = r * table.row + (x % step) * table.phase + x / step;
+                        assert_eq!(table.data[at], v, "width {w} step {step} row {r} column {x}");
+                    }
+                }
             }
         }
     }
