@@ -395,33 +395,106 @@ fn suppress_octave(
     let rule = params.scale_interpolation;
     let side_step = filter_side(octave, 1) - filter_side(octave, 0);
     let views: [View<'_>; 4] = layers.map(|l| View::new(l, step));
+    let ctx = Context { integral, step, side_step, octave, max_offset, rule };
+    if super::simd::avx2() && views.iter().all(|v| v.ratio == 1 || v.ratio == 2) {
+        return maxima_in_bands(&ctx, &views, (lo, hi_x), (lo, hi_y), threshold);
+    }
     (lo..=hi_y)
         .into_par_iter()
         .flat_map_iter(|j| {
             let mut row_points = Vec::new();
             let mut maxima = Vec::new();
-            let ctx = Context { integral, step, side_step, octave, max_offset, rule };
             for m in 1..=2 {
                 let rows = Neighbourhood::new(&views, m, j);
                 maxima.clear();
-                // Layers on the octave's own grid: the vector scan (same maxima).
-                if !super::simd::row_maxima(
-                    &rows.rows,
-                    rows.ratio,
-                    lo,
-                    hi_x,
-                    threshold,
-                    &mut maxima,
-                ) {
-                    maxima.extend((lo..=hi_x).filter(|&i| {
-                        let v = rows.centre(i);
-                        v > threshold && rows.is_maximum(i, v)
-                    }));
-                }
+                maxima.extend((lo..=hi_x).filter(|&i| {
+                    let v = rows.centre(i);
+                    v > threshold && rows.is_maximum(i, v)
+                }));
                 row_points
                     .extend(maxima.iter().filter_map(|&i| interpolate(&ctx, &views, m, i, j)));
             }
             row_points
+        })
+        .collect()
+}
+
+/// Rows of the suppression per task of [`maxima_in_bands`].
+const BAND: usize = 16;
+
+/// [`suppress_octave`]'s scan with the vector kernels, in bands of [`BAND`] rows: each task
+/// keeps the horizontal 3-maxima of the rows around its current one for every layer (three
+/// per layer, each computed once and used by up to six centre rows), so a centre meets the
+/// eight other rows of its neighbourhood as one maximum each. The same maxima in the same
+/// order as the per-row scan.
+fn maxima_in_bands(
+    ctx: &Context<'_>,
+    views: &[View<'_>; 4],
+    (lo, hi_x): (usize, usize),
+    (lo_y, hi_y): (usize, usize),
+    threshold: f32,
+) -> Vec<Keypoint> {
+    let width = hi_x + 1;
+    let bands = (hi_y - lo_y + 1).div_ceil(BAND);
+    // Row `r` of layer `l` from its octave-grid start.
+    let row = |l: usize, r: usize| &views[l].det[r * views[l].row..];
+    (0..bands)
+        .into_par_iter()
+        .flat_map_iter(|b| {
+            let j0 = lo_y + b * BAND;
+            let j1 = (j0 + BAND - 1).min(hi_y);
+            // Slot (layer l, row r) at (3 l + r % 3) * width.
+            let mut h = vec![0.0f32; 4 * 3 * width];
+            let fill = |h: &mut [f32], l: usize, r: usize| {
+                let at = (3 * l + r % 3) * width;
+                let done = super::simd::hmax_row(
+                    row(l, r),
+                    views[l].ratio,
+                    lo,
+                    hi_x,
+                    &mut h[at..at + width],
+                );
+                debug_assert!(done);
+            };
+            for l in 0..4 {
+                fill(&mut h, l, j0 - 1);
+                fill(&mut h, l, j0);
+            }
+            let mut points = Vec::new();
+            let mut maxima = Vec::new();
+            for j in j0..=j1 {
+                for l in 0..4 {
+                    fill(&mut h, l, j + 1);
+                }
+                for m in 1..=2 {
+                    let slot = |l: usize, r: usize| {
+                        let at = (3 * l + r % 3) * width;
+                        &h[at..at + width]
+                    };
+                    let around = [
+                        slot(m - 1, j - 1),
+                        slot(m - 1, j),
+                        slot(m - 1, j + 1),
+                        slot(m, j - 1),
+                        slot(m, j + 1),
+                        slot(m + 1, j - 1),
+                        slot(m + 1, j),
+                        slot(m + 1, j + 1),
+                    ];
+                    maxima.clear();
+                    let done = super::simd::row_maxima_hmax(
+                        row(m, j),
+                        views[m].ratio,
+                        &around,
+                        (lo, hi_x),
+                        threshold,
+                        &mut maxima,
+                    );
+                    debug_assert!(done);
+                    points.extend(maxima.iter().filter_map(|&i| interpolate(ctx, views, m, i, j)));
+                }
+            }
+            points
         })
         .collect()
 }

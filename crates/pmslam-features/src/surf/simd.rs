@@ -402,128 +402,110 @@ fn at_node_pd(
     (a, f)
 }
 
-/// The scan of one row of the non-maximum suppression (`hessian::Neighbourhood`): appends
-/// to `out`, in increasing order, every `i` in `lo..=hi` whose centre
-/// `rows[1][1][i * ratio[1]]` exceeds `threshold` and each of its 26 neighbours
-/// (`rows[layer][row][(i + d) * ratio[layer]]`, d = -1, 0, 1; "exceeds" as `!(n >= v)`, so a
-/// NaN neighbour does not reject). `false` (and `out` untouched) without AVX2 or for a ratio
-/// other than 1 or 2.
+/// Eight entries `(at + k) q`, k = 0..8, of `r` (q = 1 or 2) as one vector.
 #[cfg(target_arch = "x86_64")]
-pub(crate) fn row_maxima(
-    rows: &[[&[f32]; 3]; 3],
-    ratio: [usize; 3],
-    lo: usize,
-    hi: usize,
-    threshold: f32,
-    out: &mut Vec<usize>,
-) -> bool {
-    if !avx2() || lo == 0 || !ratio.iter().all(|&q| q == 1 || q == 2) {
-        return false;
+#[target_feature(enable = "avx2")]
+#[inline]
+fn load_q(r: &[f32], at: usize, q: usize) -> std::arch::x86_64::__m256 {
+    use std::arch::x86_64::*;
+    if q == 1 {
+        let s = &r[at..at + 8];
+        // SAFETY: `s` holds eight f32 (unaligned load).
+        unsafe { _mm256_loadu_ps(s.as_ptr()) }
+    } else {
+        let s = &r[2 * at..2 * at + 16];
+        // SAFETY: `s` holds sixteen f32 (two unaligned loads).
+        let (a, b) = unsafe { (_mm256_loadu_ps(s.as_ptr()), _mm256_loadu_ps(s[8..].as_ptr())) };
+        // Even entries per 128-bit half, then the halves in order.
+        let even = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
+        _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(even)))
     }
-    // SAFETY: AVX2 was detected at run time (`avx2()`).
-    unsafe { row_maxima_avx2(rows, ratio, lo, hi, threshold, out) };
-    true
 }
 
-/// Off x86-64: never.
-#[cfg(not(target_arch = "x86_64"))]
-pub(crate) fn row_maxima(
-    _: &[[&[f32]; 3]; 3],
-    _: [usize; 3],
-    _: usize,
-    _: usize,
-    _: f32,
-    _: &mut Vec<usize>,
-) -> bool {
+/// One row of horizontal 3-maxima of a layer seen on its octave's grid: `out[i] =
+/// max(row[(i - 1) q], row[i q], row[(i + 1) q])` for `i` in `lo..=hi` (`lo >= 1`; other
+/// entries untouched). For finite values (the layers are). `false` (and `out` untouched)
+/// without AVX2 or for `q` other than 1 or 2.
+pub(crate) fn hmax_row(row: &[f32], q: usize, lo: usize, hi: usize, out: &mut [f32]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() && (q == 1 || q == 2) && lo >= 1 && hi < out.len() {
+        // SAFETY: AVX2 was detected at run time (`avx2()`).
+        unsafe { hmax_row_avx2(row, q, lo, hi, out) };
+        return true;
+    }
+    let _ = (row, q, lo, hi, out);
     false
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn row_maxima_avx2(
-    rows: &[[&[f32]; 3]; 3],
-    ratio: [usize; 3],
-    lo: usize,
-    hi: usize,
+fn hmax_row_avx2(row: &[f32], q: usize, lo: usize, hi: usize, out: &mut [f32]) {
+    use std::arch::x86_64::*;
+    // Vectors of eight while entry (i + 8) q (the last of the `i + 1` load) is in the row.
+    let mut i = lo;
+    while i + 7 <= hi && (i + 9) * q <= row.len() {
+        let m = _mm256_max_ps(
+            _mm256_max_ps(load_q(row, i - 1, q), load_q(row, i, q)),
+            load_q(row, i + 1, q),
+        );
+        // SAFETY: `i + 7 <= hi < out.len()` (unaligned store of eight).
+        unsafe { _mm256_storeu_ps(out[i..i + 8].as_mut_ptr(), m) };
+        i += 8;
+    }
+    for i in i..=hi {
+        out[i] = row[(i - 1) * q].max(row[i * q]).max(row[(i + 1) * q]);
+    }
+}
+
+/// The suppression scan of one row from horizontal 3-maxima ([`hmax_row`]): appends to
+/// `out`, in increasing order, every `i` in `lo..=hi` (`lo >= 1`) whose centre `v = own[i q]`
+/// exceeds `threshold`, its row neighbours `own[(i - 1) q]`, `own[(i + 1) q]` and `hmax[k][i]`
+/// for every `k` (the other eight rows of the 3x3x3 neighbourhood). The same maxima as
+/// the 26-neighbour test (`hessian::Neighbourhood::is_maximum`) for finite values (the layers are). `false` (and `out` untouched) without
+/// AVX2 or for `q` other than 1 or 2.
+pub(crate) fn row_maxima_hmax(
+    own: &[f32],
+    q: usize,
+    hmax: &[&[f32]; 8],
+    (lo, hi): (usize, usize),
     threshold: f32,
     out: &mut Vec<usize>,
-) {
-    // The ratios (each 1 or 2, checked by `row_maxima`) as constants.
-    match ratio {
-        [1, 1, 1] => row_maxima_q::<1, 1, 1>(rows, lo, hi, threshold, out),
-        [2, 2, 1] => row_maxima_q::<2, 2, 1>(rows, lo, hi, threshold, out),
-        [2, 1, 1] => row_maxima_q::<2, 1, 1>(rows, lo, hi, threshold, out),
-        [1, 1, 2] => row_maxima_q::<1, 1, 2>(rows, lo, hi, threshold, out),
-        [1, 2, 1] => row_maxima_q::<1, 2, 1>(rows, lo, hi, threshold, out),
-        [1, 2, 2] => row_maxima_q::<1, 2, 2>(rows, lo, hi, threshold, out),
-        [2, 1, 2] => row_maxima_q::<2, 1, 2>(rows, lo, hi, threshold, out),
-        _ => row_maxima_q::<2, 2, 2>(rows, lo, hi, threshold, out),
+) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() && (q == 1 || q == 2) && lo >= 1 && hmax.iter().all(|h| hi < h.len()) {
+        // SAFETY: AVX2 was detected at run time (`avx2()`).
+        unsafe { row_maxima_hmax_avx2(own, q, hmax, lo, hi, threshold, out) };
+        return true;
     }
+    let _ = (own, q, hmax, lo, hi, threshold, out);
+    false
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn row_maxima_q<const Q0: usize, const Q1: usize, const Q2: usize>(
-    rows: &[[&[f32]; 3]; 3],
+fn row_maxima_hmax_avx2(
+    own: &[f32],
+    q: usize,
+    hmax: &[&[f32]; 8],
     lo: usize,
     hi: usize,
     threshold: f32,
     out: &mut Vec<usize>,
 ) {
-    let ratio = [Q0, Q1, Q2];
     use std::arch::x86_64::*;
-    // The 26 neighbours: offsets -1, 0, +1 in each of the nine rows, less the centre.
-    let is_neighbour = |l: usize, r: usize, d: usize| !(l == 1 && r == 1 && d == 1);
-    let scalar = |i: usize| {
-        let v = rows[1][1][i * ratio[1]];
-        v > threshold
-            && !(0..27).any(|k| {
-                let (l, r, d) = (k / 9, k / 3 % 3, k % 3);
-                is_neighbour(l, r, d) && rows[l][r][(i + d - 1) * ratio[l]] >= v
-            })
-    };
-    // Vectors of eight centres while every neighbour load stays inside its row slice.
-    // (i + 9) q <= len for every row of every layer.
-    let limit =
-        (0..3).flat_map(|l| rows[l].iter().map(move |r| r.len() / ratio[l])).min().unwrap_or(0);
-    let fits = |i: usize| i + 9 <= limit;
-    // Eight entries `(at + k) * q`, k = 0..8, of `r` (q = 1 or 2).
-    let load = |r: &[f32], at: usize, q: usize| -> __m256 {
-        if q == 1 {
-            let s = &r[at..at + 8];
-            // SAFETY: `s` holds eight f32 (unaligned load).
-            unsafe { _mm256_loadu_ps(s.as_ptr()) }
-        } else {
-            let s = &r[2 * at..2 * at + 16];
-            // SAFETY: `s` holds sixteen f32 (two unaligned loads).
-            let (a, b) = unsafe { (_mm256_loadu_ps(s.as_ptr()), _mm256_loadu_ps(s[8..].as_ptr())) };
-            // Even entries per 128-bit half, then the halves in order.
-            let even = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
-            _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(even)))
-        }
-    };
     let thr = _mm256_set1_ps(threshold);
     let mut i = lo;
-    while i + 7 <= hi && fits(i) {
-        let v = load(rows[1][1], i, ratio[1]);
-        let mut keep = _mm256_cmp_ps::<_CMP_GT_OQ>(v, thr);
-        // !(n >= v), true when unordered: the neighbour `d - 1` along row `r` of layer `l`.
-        let below = |l: usize, r: usize, d: usize| {
-            _mm256_cmp_ps::<_CMP_NGE_UQ>(load(rows[l][r], i + d - 1, ratio[l]), v)
-        };
-        // The own layer first (where most centres fail): the rest only when one survives.
-        for (r, d) in [(1, 0), (1, 2), (0, 0), (0, 1), (0, 2), (2, 0), (2, 1), (2, 2)] {
-            keep = _mm256_and_ps(keep, below(1, r, d));
-        }
-        if _mm256_movemask_ps(keep) != 0 {
-            for l in [0, 2] {
-                for r in 0..3 {
-                    for d in 0..3 {
-                        keep = _mm256_and_ps(keep, below(l, r, d));
-                    }
-                }
-            }
-        }
+    while i + 7 <= hi && (i + 9) * q <= own.len() {
+        let v = load_q(own, i, q);
+        // SAFETY: `i + 7 <= hi < h.len()` for every row (checked by `row_maxima_hmax`).
+        let h = |k: usize| unsafe { _mm256_loadu_ps(hmax[k][i..i + 8].as_ptr()) };
+        let m = _mm256_max_ps(
+            _mm256_max_ps(_mm256_max_ps(h(0), h(1)), _mm256_max_ps(h(2), h(3))),
+            _mm256_max_ps(_mm256_max_ps(h(4), h(5)), _mm256_max_ps(h(6), h(7))),
+        );
+        let m = _mm256_max_ps(m, _mm256_max_ps(load_q(own, i - 1, q), load_q(own, i + 1, q)));
+        let keep =
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(v, thr), _mm256_cmp_ps::<_CMP_GT_OQ>(v, m));
         let mut bits = _mm256_movemask_ps(keep) as u32;
         while bits != 0 {
             out.push(i + bits.trailing_zeros() as usize);
@@ -532,7 +514,12 @@ fn row_maxima_q<const Q0: usize, const Q1: usize, const Q2: usize>(
         i += 8;
     }
     for i in i..=hi {
-        if scalar(i) {
+        let v = own[i * q];
+        if v > threshold
+            && v > own[(i - 1) * q]
+            && v > own[(i + 1) * q]
+            && hmax.iter().all(|h| v > h[i])
+        {
             out.push(i);
         }
     }
@@ -543,9 +530,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn vector_row_maxima_equal_the_scalar_scan() {
-        // Coarse values (many ties), some NaN, every supported ratio mix.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    fn maxima_from_horizontal_maxima_equal_the_scalar_scan() {
+        // Finite coarse values (many ties), every ratio of the own layer and of the others.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
         let mut next = || {
             state ^= state << 13;
             state ^= state >> 7;
@@ -555,16 +542,8 @@ mod tests {
         for ratio in [[1, 1, 1], [2, 2, 1], [2, 1, 1], [1, 2, 2], [2, 2, 2]] {
             for _ in 0..50 {
                 let len = 200;
-                let data: Vec<Vec<f32>> = (0..9)
-                    .map(|_| {
-                        (0..len)
-                            .map(|_| match next() % 16 {
-                                0 => f32::NAN,
-                                k => (k % 6) as f32 * 0.1,
-                            })
-                            .collect()
-                    })
-                    .collect();
+                let data: Vec<Vec<f32>> =
+                    (0..9).map(|_| (0..len).map(|_| (next() % 6) as f32 * 0.1).collect()).collect();
                 let rows: [[&[f32]; 3]; 3] =
                     std::array::from_fn(|l| std::array::from_fn(|r| &data[3 * l + r][..]));
                 let (lo, hi, thr) = (1, 60 + (next() % 30) as usize, 0.05);
@@ -572,16 +551,35 @@ mod tests {
                     .filter(|&i| {
                         let v = rows[1][1][i * ratio[1]];
                         v > thr
-                            && !(0..27).any(|k| {
+                            && (0..27).all(|k| {
                                 let (l, r, d) = (k / 9, k / 3 % 3, k % 3);
-                                (l, r, d) != (1, 1, 1) && rows[l][r][(i + d - 1) * ratio[l]] >= v
+                                (l, r, d) == (1, 1, 1) || rows[l][r][(i + d - 1) * ratio[l]] < v
                             })
                     })
                     .collect();
-                let mut got = Vec::new();
-                if row_maxima(&rows, ratio, lo, hi, thr, &mut got) {
-                    assert_eq!(got, want, "{ratio:?}");
+                let mut hmax = vec![vec![f32::NAN; hi + 1]; 9];
+                let mut vector = true;
+                for (k, h) in hmax.iter_mut().enumerate() {
+                    vector &= hmax_row(rows[k / 3][k % 3], ratio[k / 3], lo, hi, h);
                 }
+                if !vector {
+                    continue;
+                }
+                for (k, h) in hmax.iter().enumerate() {
+                    let (l, r) = (k / 3, k % 3);
+                    for i in lo..=hi {
+                        let q = ratio[l];
+                        let m = rows[l][r][(i - 1) * q]
+                            .max(rows[l][r][i * q])
+                            .max(rows[l][r][(i + 1) * q]);
+                        assert_eq!(h[i].to_bits(), m.to_bits());
+                    }
+                }
+                let around: [&[f32]; 8] =
+                    std::array::from_fn(|k| &hmax[if k < 4 { k } else { k + 1 }][..]);
+                let mut got = Vec::new();
+                assert!(row_maxima_hmax(rows[1][1], ratio[1], &around, (lo, hi), thr, &mut got));
+                assert_eq!(got, want, "{ratio:?}");
             }
         }
     }
