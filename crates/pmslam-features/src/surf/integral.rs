@@ -40,8 +40,13 @@ impl IntegralImage {
         self.width = w;
         self.height = h;
         let stride = w + 1;
-        self.data.clear();
+        // Every entry is written below (the zero first row and column explicitly), so the
+        // buffer is only zero-filled where it grows.
         self.data.resize(stride * (h + 1), 0);
+        self.data[..stride].fill(0);
+        for row in self.data.chunks_exact_mut(stride) {
+            row[0] = 0;
+        }
         let pixels = image.as_raw();
         for y in 0..h {
             let (above, rest) = self.data.split_at_mut((y + 1) * stride);
@@ -285,6 +290,21 @@ mod tests {
                 assert_eq!((xs[k].0, xs[k].1.to_bits()), (x.0, x.1.to_bits()), "x {}", e[k]);
                 assert_eq!((ys[k].0, ys[k].1.to_bits()), (y.0, y.1.to_bits()), "y {}", e[k]);
             }
+        }
+    }
+
+    #[test]
+    fn a_reused_table_equals_a_fresh_one_across_shapes() {
+        // Same entry count with another stride, then smaller, then larger: every entry is
+        // rewritten (the buffer is not cleared between frames).
+        let img = |w: u32, h: u32| {
+            GrayImage::from_fn(w, h, |x, y| image::Luma([(x * 31 + y * 17) as u8 | 1]))
+        };
+        let mut table = IntegralImage::new();
+        for (w, h) in [(30, 20), (20, 30), (7, 5), (41, 33)] {
+            table.compute(&img(w, h));
+            let fresh = IntegralImage::from_gray(&img(w, h));
+            assert_eq!(table.data(), fresh.data(), "{w}x{h}");
         }
     }
 
