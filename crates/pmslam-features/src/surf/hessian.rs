@@ -235,11 +235,7 @@ impl FastHessian {
         if w < BASE_FILTER_SIDE + 2 || h < BASE_FILTER_SIDE + 2 {
             return Vec::new();
         }
-        let mut points = self.layers_and_maxima(integral);
-        points.sort_by(|a, b| b.response.total_cmp(&a.response));
-        if let Some(n) = self.params.max_points {
-            points.truncate(n);
-        }
+        let mut points = strongest(self.layers_and_maxima(integral), self.params.max_points);
         let (scale, position) = (self.params.refine_scale, self.params.refine_position);
         if (scale || position) && super::simd::avx2() {
             // The same per-point steps, their determinants computed in lanes across points.
@@ -368,6 +364,29 @@ impl FastHessian {
     fn compute_layers(&mut self, integral: &IntegralImage) {
         let _ = self.layers_and_maxima(integral);
     }
+}
+
+/// `points` ordered strongest first (by response; equal responses in their order in
+/// `points`, as a stable sort), cut to the first `max_points` when set. Sorts (response,
+/// index) keys, after selecting the strongest `max_points` of them.
+fn strongest(points: Vec<Keypoint>, max_points: Option<usize>) -> Vec<Keypoint> {
+    if u32::try_from(points.len()).is_err() {
+        // Beyond the index type (never for images that fit memory): the plain stable sort.
+        let mut points = points;
+        points.sort_by(|a, b| b.response.total_cmp(&a.response));
+        points.truncate(max_points.unwrap_or(usize::MAX));
+        return points;
+    }
+    let mut keys: Vec<(f32, u32)> =
+        points.iter().zip(0u32..).map(|(p, k)| (p.response, k)).collect();
+    // Stronger first, then earlier: a total order, so the selected set is the stable sort's.
+    let order = |a: &(f32, u32), b: &(f32, u32)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    if let Some(n) = max_points.filter(|&n| n < keys.len()) {
+        keys.select_nth_unstable_by(n, order);
+        keys.truncate(n);
+    }
+    keys.sort_unstable_by(order);
+    keys.iter().map(|&(_, k)| points[k as usize]).collect()
 }
 
 /// The interpolated maxima of one octave (its four layers in `layers`), in row order.
@@ -1305,6 +1324,38 @@ mod tests {
                 // And both equal the four-corner box sums of each filter, point by point.
                 let want = boxed_layer(&integral, fast.side, fast.step, fast.cols, fast.rows);
                 assert!(fast.det.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+        }
+    }
+
+    #[test]
+    fn strongest_equals_a_stable_sort_and_cut() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for len in [0, 1, 5, 100, 1000] {
+            // Few distinct responses (many ties), -0.0 and 0.0 among them; x tells points apart.
+            let points: Vec<Keypoint> = (0..len)
+                .map(|k| Keypoint {
+                    x: k as f32,
+                    y: 0.0,
+                    scale: 1.0,
+                    response: [0.5, -0.0, 0.0, 0.25, 0.5, 1.0][(next() % 6) as usize],
+                    laplacian_positive: false,
+                    angle: None,
+                    octave: 0,
+                })
+                .collect();
+            for max in [None, Some(1), Some(3), Some(len / 2 + 1), Some(len), Some(len + 7)] {
+                let mut want = points.clone();
+                want.sort_by(|a, b| b.response.total_cmp(&a.response));
+                want.truncate(max.unwrap_or(usize::MAX));
+                let got = strongest(points.clone(), max);
+                assert_eq!(got, want, "{len} points, max {max:?}");
             }
         }
     }
