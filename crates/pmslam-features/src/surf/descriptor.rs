@@ -462,31 +462,11 @@ fn descriptor_sums(
     bins: &[[(usize, f32); 2]; SAMPLES],
     sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if simd::avx2() {
-        #[allow(unsafe_code)]
-        // SAFETY: `simd::avx2()` is true only when AVX2 was detected at run time.
-        unsafe {
-            descriptor_sums_avx2(cell, dense, bins, sums);
-        }
-        return;
+    if !simd::descriptor_sums(cell, dense, bins, sums) {
+        descriptor_sums_body(cell, dense, bins, sums);
     }
-    descriptor_sums_body(cell, dense, bins, sums);
 }
 
-/// [`descriptor_sums_body`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn descriptor_sums_avx2(
-    cell: &[[f32; CELLS]; CELLS],
-    dense: &[[f32; 4 * SUBREGIONS]; SAMPLES],
-    bins: &[[(usize, f32); 2]; SAMPLES],
-    sums: &mut [[f32; 4]; SUBREGIONS * SUBREGIONS],
-) {
-    descriptor_sums_body(cell, dense, bins, sums);
-}
-
-#[inline(always)]
 fn descriptor_sums_body(
     cell: &[[f32; CELLS]; CELLS],
     dense: &[[f32; 4 * SUBREGIONS]; SAMPLES],
@@ -834,6 +814,40 @@ mod tests {
             image::Luma([(state >> 56) as u8])
         });
         IntegralImage::from_gray(&img)
+    }
+
+    #[test]
+    fn vector_descriptor_sums_equal_the_reference_sums_bit_for_bit() {
+        let d = SurfDescriptor::new(DescriptorParams::default()).expect("valid parameters");
+        let dense = d.dense_bins.as_ref().expect("soft bins by default");
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for round in 0..200 {
+            let cell: [[f32; CELLS]; CELLS] = std::array::from_fn(|_| {
+                std::array::from_fn(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    // Signed values of mixed magnitude, with exact zeros and -0.0.
+                    match state % 9 {
+                        0 => 0.0,
+                        1 => -0.0,
+                        k => (state >> 40) as f32 * if k % 2 == 0 { 1e-3 } else { -7.5 },
+                    }
+                })
+            });
+            let mut reference = [[0.0f32; 4]; SUBREGIONS * SUBREGIONS];
+            d.hard_sums(&cell, &mut reference);
+            let mut body = [[0.0f32; 4]; SUBREGIONS * SUBREGIONS];
+            descriptor_sums_body(&cell, dense, &d.bins, &mut body);
+            let bits = |s: &[[f32; 4]; 16]| {
+                s.as_flattened().iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&body), bits(&reference), "round {round}");
+            let mut vector = [[0.0f32; 4]; SUBREGIONS * SUBREGIONS];
+            if simd::descriptor_sums(&cell, dense, &d.bins, &mut vector) {
+                assert_eq!(bits(&vector), bits(&reference), "round {round}");
+            }
+        }
     }
 
     #[test]

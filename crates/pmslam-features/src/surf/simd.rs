@@ -402,6 +402,89 @@ fn at_node_pd(
     (a, f)
 }
 
+/// `descriptor::descriptor_sums_body` (the soft-binned descriptor sums) with AVX2: per row
+/// of samples the wavelet responses of eight samples at a time, interleaved into
+/// `(dx, |dx|, dy, |dy|)` per sample by shuffles, each sample's four broadcast against its
+/// dense weights; the same products and sums in the same order. `false` without AVX2.
+pub(crate) fn descriptor_sums(
+    cell: &[[f32; 21]; 21],
+    dense: &[[f32; 16]; 20],
+    bins: &[[(usize, f32); 2]; 20],
+    sums: &mut [[f32; 4]; 16],
+) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: AVX2 was detected at run time (`avx2()`).
+        unsafe { descriptor_sums_avx2(cell, dense, bins, sums) };
+        return true;
+    }
+    let _ = (cell, dense, bins, sums);
+    false
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn descriptor_sums_avx2(
+    cell: &[[f32; 21]; 21],
+    dense: &[[f32; 16]; 20],
+    bins: &[[(usize, f32); 2]; 20],
+    sums: &mut [[f32; 4]; 16],
+) {
+    use std::arch::x86_64::*;
+    let load = |s: &[f32]| {
+        let s = &s[..8];
+        // SAFETY: `s` holds eight f32 (unaligned load).
+        unsafe { _mm256_loadu_ps(s.as_ptr()) }
+    };
+    let sign = _mm256_set1_ps(-0.0);
+    for v in 0..20 {
+        let (top, bottom) = (&cell[v], &cell[v + 1]);
+        let (mut acc0, mut acc1) = (_mm256_setzero_ps(), _mm256_setzero_ps());
+        // Samples 0..8, 8..16 and 12..20 (of the last, 16..20 are used).
+        for (g, first) in [(0, 0), (8, 0), (12, 4)] {
+            let (c00, c01, c10, c11) =
+                (load(&top[g..]), load(&top[g + 1..]), load(&bottom[g..]), load(&bottom[g + 1..]));
+            let rx = _mm256_sub_ps(_mm256_sub_ps(_mm256_add_ps(c01, c11), c00), c10);
+            let ry = _mm256_sub_ps(_mm256_sub_ps(_mm256_add_ps(c10, c11), c00), c01);
+            let (ax, ay) = (_mm256_andnot_ps(sign, rx), _mm256_andnot_ps(sign, ry));
+            let (t0, t1) = (_mm256_unpacklo_ps(rx, ax), _mm256_unpackhi_ps(rx, ax));
+            let (t2, t3) = (_mm256_unpacklo_ps(ry, ay), _mm256_unpackhi_ps(ry, ay));
+            // Sample k's (dx, |dx|, dy, |dy|) in the low (k < 4) or high half of q[k % 4].
+            let q = [
+                _mm256_shuffle_ps::<0b01_00_01_00>(t0, t2),
+                _mm256_shuffle_ps::<0b11_10_11_10>(t0, t2),
+                _mm256_shuffle_ps::<0b01_00_01_00>(t1, t3),
+                _mm256_shuffle_ps::<0b11_10_11_10>(t1, t3),
+            ];
+            for k in first..8 {
+                let r = if k < 4 {
+                    _mm256_permute2f128_ps::<0x00>(q[k], q[k])
+                } else {
+                    _mm256_permute2f128_ps::<0x11>(q[k - 4], q[k - 4])
+                };
+                let w = &dense[g + k];
+                acc0 = _mm256_add_ps(acc0, _mm256_mul_ps(load(&w[..8]), r));
+                acc1 = _mm256_add_ps(acc1, _mm256_mul_ps(load(&w[8..]), r));
+            }
+        }
+        for &(bv, wv) in &bins[v] {
+            let k = (bv & 3) * 4;
+            let dst = sums[k..k + 4].as_flattened_mut();
+            let wv = _mm256_set1_ps(wv);
+            let (s0, s1) = (load(&dst[..8]), load(&dst[8..]));
+            let (s0, s1) = (
+                _mm256_add_ps(s0, _mm256_mul_ps(wv, acc0)),
+                _mm256_add_ps(s1, _mm256_mul_ps(wv, acc1)),
+            );
+            // SAFETY: `dst` holds sixteen f32 (two unaligned stores of eight).
+            unsafe {
+                _mm256_storeu_ps(dst.as_mut_ptr(), s0);
+                _mm256_storeu_ps(dst[8..].as_mut_ptr(), s1);
+            }
+        }
+    }
+}
+
 /// Eight entries `(at + k) q`, k = 0..8, of `r` (q = 1 or 2) as one vector.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
