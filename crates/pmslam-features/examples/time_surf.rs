@@ -9,8 +9,12 @@ use pmslam_features::surf::{Surf, SurfParams};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
-    let path = PathBuf::from(args.next().ok_or("usage: time_surf IMAGE [ITERATIONS]")?);
+    let usage = "usage: time_surf IMAGE [ITERATIONS [rounded]]";
+    let path = PathBuf::from(args.next().ok_or(usage)?);
     let iterations: usize = args.next().map_or(Ok(50), |s| s.parse())?;
+    if iterations == 0 {
+        return Err(format!("ITERATIONS must be at least 1; {usage}").into());
+    }
     let img = pmslam_features::gray::load_gray(&path)?;
     let mut params = SurfParams::default();
     params.hessian.max_points = Some(1000);

@@ -64,11 +64,13 @@ pub struct DescriptorParams {
     /// Faster and more distinctive when the camera does not roll. Default `false`.
     pub upright: bool,
     /// Read every s x s descriptor cell at its exact real-valued position and size (bilinear
-    /// integral image) instead of rounding it to whole pixels as Bay et al. do. Costs about
-    /// 4x the descriptor's memory reads (about +25 % detect+describe time on a 512x512
-    /// frame with 1000 points); measured on the peers' 15 pairs it raised the matching score
-    /// from 0.515 to 0.554 with the sliding-window orientation, and from 0.691 to 0.700 with
-    /// the current defaults (237 -> 275 M instructions per frame). Default `true`.
+    /// integral image) instead of rounding it to whole pixels as Bay et al. do. It reads 4x
+    /// the table entries, but only it has an AVX2 build: with AVX2 it is the faster of the
+    /// two (describe 3.5 ms against 6.3 ms for 1000 points on the peers' 512x512 gravel
+    /// frame, one thread); the portable code pays for it (237 -> 275 M instructions per
+    /// frame). Measured on the peers' 15 pairs it raised the matching score from 0.515 to
+    /// 0.554 with the sliding-window orientation, and from 0.691 to 0.700 with the current
+    /// defaults. Default `true`.
     pub exact_sampling: bool,
     /// How the orientation is found (unless upright). Default
     /// [`OrientationMethod::GradientSum`].

@@ -283,19 +283,15 @@ impl FastHessian {
                     .for_each(|layer| fill_layer(layer, integral, first_table, avx2))
             },
             || {
-                phases.par_iter_mut().enumerate().for_each(|(k, table)| {
-                    let step = initial_step << (k + 1);
-                    if step > 1 {
-                        table.build(integral, step);
-                    }
-                });
+                // Octaves past the first: steps of 2 and more.
+                phases
+                    .par_iter_mut()
+                    .enumerate()
+                    .for_each(|(k, table)| table.build(integral, initial_step << (k + 1)));
             },
         );
         let phases = &self.phases;
-        let table = |octave: usize| {
-            let step = initial_step << octave;
-            (step > 1).then(|| &phases[octave])
-        };
+        let table = |octave: usize| Some(&phases[octave]);
         let params = &self.params;
         let (first, rest) = (&*first, rest);
         // The layers past the first octave's, by octave: two each.
@@ -370,23 +366,15 @@ impl FastHessian {
 /// `points`, as a stable sort), cut to the first `max_points` when set. Sorts (response,
 /// index) keys, after selecting the strongest `max_points` of them.
 fn strongest(points: Vec<Keypoint>, max_points: Option<usize>) -> Vec<Keypoint> {
-    if u32::try_from(points.len()).is_err() {
-        // Beyond the index type (never for images that fit memory): the plain stable sort.
-        let mut points = points;
-        points.sort_by(|a, b| b.response.total_cmp(&a.response));
-        points.truncate(max_points.unwrap_or(usize::MAX));
-        return points;
-    }
-    let mut keys: Vec<(f32, u32)> =
-        points.iter().zip(0u32..).map(|(p, k)| (p.response, k)).collect();
+    let mut keys: Vec<(f32, usize)> = points.iter().map(|p| p.response).zip(0..).collect();
     // Stronger first, then earlier: a total order, so the selected set is the stable sort's.
-    let order = |a: &(f32, u32), b: &(f32, u32)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
+    let order = |a: &(f32, usize), b: &(f32, usize)| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1));
     if let Some(n) = max_points.filter(|&n| n < keys.len()) {
         keys.select_nth_unstable_by(n, order);
         keys.truncate(n);
     }
     keys.sort_unstable_by(order);
-    keys.iter().map(|&(_, k)| points[k as usize]).collect()
+    keys.iter().map(|&(_, k)| points[k]).collect()
 }
 
 /// The interpolated maxima of one octave (its four layers in `layers`), in row order.
@@ -396,42 +384,60 @@ fn suppress_octave(
     octave: usize,
     layers: [&Layer; 4],
 ) -> Vec<Keypoint> {
-    let (w, h) = (integral.width(), integral.height());
     let step = params.initial_step << octave;
-    let margin = layers[3].side / 2 + step;
-    if w <= 2 * margin || h <= 2 * margin {
+    let Some((x, y)) = suppression_range(integral, step, layers[3].side) else {
         return Vec::new();
+    };
+    let views: [View<'_>; 4] = layers.map(|l| View::new(l, step));
+    let ctx = Context::new(params, integral, octave);
+    let threshold = params.threshold;
+    if super::simd::avx2() && views.iter().all(|v| v.ratio == 1 || v.ratio == 2) {
+        return maxima_in_bands(&ctx, &views, x, y, threshold);
     }
-    // Octave grid indices whose 3x3 neighbourhood has all four filters inside the image.
+    maxima_by_rows(&ctx, &views, x, y, threshold)
+}
+
+/// The octave-grid indices the suppression visits at sampling step `step` with largest filter
+/// side `side`: `((lo, hi_x), (lo, hi_y))`, the points whose 3x3 neighbourhood has all four
+/// filters inside the image; `None` when there are none.
+fn suppression_range(
+    integral: &IntegralImage,
+    step: usize,
+    side: usize,
+) -> Option<((usize, usize), (usize, usize))> {
+    let (w, h) = (integral.width(), integral.height());
+    let margin = side / 2 + step;
+    if w <= 2 * margin || h <= 2 * margin {
+        return None;
+    }
     let lo = margin.div_ceil(step);
     let hi_x = (w - 1 - margin) / step;
     let hi_y = (h - 1 - margin) / step;
-    if hi_x < lo || hi_y < lo {
-        return Vec::new();
-    }
-    let threshold = params.threshold;
-    let max_offset = params.max_offset;
-    let rule = params.scale_interpolation;
-    let side_step = filter_side(octave, 1) - filter_side(octave, 0);
-    let views: [View<'_>; 4] = layers.map(|l| View::new(l, step));
-    let ctx = Context { integral, step, side_step, octave, max_offset, rule };
-    if super::simd::avx2() && views.iter().all(|v| v.ratio == 1 || v.ratio == 2) {
-        return maxima_in_bands(&ctx, &views, (lo, hi_x), (lo, hi_y), threshold);
-    }
-    (lo..=hi_y)
+    (hi_x >= lo && hi_y >= lo).then_some(((lo, hi_x), (lo, hi_y)))
+}
+
+/// [`suppress_octave`]'s portable scan (the reference of [`maxima_in_bands`]): row by row,
+/// each centre against its 26 neighbours.
+fn maxima_by_rows(
+    ctx: &Context<'_>,
+    views: &[View<'_>; 4],
+    (lo, hi_x): (usize, usize),
+    (lo_y, hi_y): (usize, usize),
+    threshold: f32,
+) -> Vec<Keypoint> {
+    (lo_y..=hi_y)
         .into_par_iter()
         .flat_map_iter(|j| {
             let mut row_points = Vec::new();
             let mut maxima = Vec::new();
             for m in 1..=2 {
-                let rows = Neighbourhood::new(&views, m, j);
+                let rows = Neighbourhood::new(views, m, j);
                 maxima.clear();
                 maxima.extend((lo..=hi_x).filter(|&i| {
                     let v = rows.centre(i);
                     v > threshold && rows.is_maximum(i, v)
                 }));
-                row_points
-                    .extend(maxima.iter().filter_map(|&i| interpolate(&ctx, &views, m, i, j)));
+                row_points.extend(maxima.iter().filter_map(|&i| interpolate(ctx, views, m, i, j)));
             }
             row_points
         })
@@ -443,9 +449,9 @@ const BAND: usize = 16;
 
 /// [`suppress_octave`]'s scan with the vector kernels, in bands of [`BAND`] rows: each task
 /// keeps the horizontal 3-maxima of the rows around its current one for every layer (three
-/// per layer, each computed once and used by up to six centre rows), so a centre meets the
-/// eight other rows of its neighbourhood as one maximum each. The same maxima in the same
-/// order as the per-row scan.
+/// per layer, each computed once per band and used by up to six centre rows), so a centre
+/// meets the eight other rows of its neighbourhood as one maximum each. The same maxima in
+/// the same order as [`maxima_by_rows`] (the layers are finite: see `simd::hmax_row`).
 fn maxima_in_bands(
     ctx: &Context<'_>,
     views: &[View<'_>; 4],
@@ -466,14 +472,7 @@ fn maxima_in_bands(
             let mut h = vec![0.0f32; 4 * 3 * width];
             let fill = |h: &mut [f32], l: usize, r: usize| {
                 let at = (3 * l + r % 3) * width;
-                let done = super::simd::hmax_row(
-                    row(l, r),
-                    views[l].ratio,
-                    lo,
-                    hi_x,
-                    &mut h[at..at + width],
-                );
-                debug_assert!(done);
+                super::simd::hmax_row(row(l, r), views[l].ratio, lo, hi_x, &mut h[at..at + width]);
             };
             for l in 0..4 {
                 fill(&mut h, l, j0 - 1);
@@ -501,7 +500,7 @@ fn maxima_in_bands(
                         slot(m + 1, j + 1),
                     ];
                     maxima.clear();
-                    let done = super::simd::row_maxima_hmax(
+                    super::simd::row_maxima_hmax(
                         row(m, j),
                         views[m].ratio,
                         &around,
@@ -509,7 +508,6 @@ fn maxima_in_bands(
                         threshold,
                         &mut maxima,
                     );
-                    debug_assert!(done);
                     points.extend(maxima.iter().filter_map(|&i| interpolate(ctx, views, m, i, j)));
                 }
             }
@@ -518,7 +516,8 @@ fn maxima_in_bands(
         .collect()
 }
 
-/// Rows `j - 1, j, j + 1` of layers `m - 1, m, m + 1` (one row of the suppression): the
+/// Rows `j - 1, j, j + 1` of layers `m - 1, m, m + 1` (one row of the portable suppression,
+/// [`maxima_by_rows`]): the
 /// row offsets hoisted out of the scan along `i`.
 struct Neighbourhood<'a> {
     /// `[layer below, own layer, layer above][row]`, each starting at column 0.
@@ -578,6 +577,19 @@ struct Context<'a> {
     octave: usize,
     max_offset: f32,
     rule: ScaleInterpolation,
+}
+
+impl<'a> Context<'a> {
+    fn new(params: &HessianParams, integral: &'a IntegralImage, octave: usize) -> Self {
+        Self {
+            integral,
+            step: params.initial_step << octave,
+            side_step: filter_side(octave, 1) - filter_side(octave, 0),
+            octave,
+            max_offset: params.max_offset,
+            rule: params.scale_interpolation,
+        }
+    }
 }
 
 /// Fits a 3-D quadratic to the 3x3x3 neighbourhood (Brown & Lowe 2002, as Bay et al. §3.3)
@@ -1004,7 +1016,8 @@ impl PhaseTable {
 
 /// One table row split into `S` phases of `phase` entries (`out.len() = S * phase`). With
 /// AVX2 (`S` = 2, 4, 8) whole blocks of eight columns per phase go through vector shuffles
-/// (`simd::split_blocks`), about 3x faster than this scalar scatter; the rest runs here.
+/// (`simd::split_blocks`; 1.6-2.2x faster than this scalar scatter at steps 8 and 4); the
+/// rest runs here.
 #[inline]
 fn split_row<const S: usize>(out: &mut [u32], src: &[u32], phase: usize) {
     let (whole, rest) = src.as_chunks::<S>();
@@ -1326,6 +1339,49 @@ mod tests {
                 assert!(fast.det.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
             }
         }
+    }
+
+    #[test]
+    fn banded_suppression_equals_the_per_row_scan() {
+        // Octave counts, initial steps 1 and 2 (ratio-2 layers in every later octave) and
+        // heights whose suppressed rows are fewer than a band, one more, and not a multiple.
+        let mut checked = 0;
+        for (w, h) in [(96, 50), (120, 97), (301, 245), (160, 130)] {
+            let integral = noise(w, h);
+            for initial_step in [1, 2] {
+                for octaves in 1..=4 {
+                    let params = HessianParams {
+                        octaves,
+                        initial_step,
+                        threshold: 0.0,
+                        ..Default::default()
+                    };
+                    let mut hessian = FastHessian::new(params.clone()).expect("valid parameters");
+                    hessian.compute_layers(&integral);
+                    let (first, rest) = hessian.layers.split_at(LAYERS_PER_OCTAVE);
+                    for octave in 0..octaves {
+                        let layers = FastHessian::octave_layers(first, rest, octave);
+                        let step = initial_step << octave;
+                        let Some((x, y)) = suppression_range(&integral, step, layers[3].side)
+                        else {
+                            continue;
+                        };
+                        let views = layers.map(|l| View::new(l, step));
+                        let ctx = Context::new(&params, &integral, octave);
+                        let bands = maxima_in_bands(&ctx, &views, x, y, 0.0);
+                        let rows = maxima_by_rows(&ctx, &views, x, y, 0.0);
+                        let bits = |p: &[Keypoint]| {
+                            p.iter()
+                                .map(|k| [k.x, k.y, k.scale, k.response].map(f32::to_bits))
+                                .collect::<Vec<_>>()
+                        };
+                        assert_eq!(bits(&bands), bits(&rows), "{w}x{h} step {step}");
+                        checked += rows.len();
+                    }
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked} maxima");
     }
 
     #[test]

@@ -3,10 +3,13 @@
 //! Every kernel here performs the same IEEE operations, in the same order per value, as the
 //! portable code it replaces (lanes only run independent values side by side; no fused
 //! multiply-add, no reordered sums), so the results are bit-identical; the unit tests of
-//! each caller compare the two paths. The portable code stays the default on CPUs without
+//! each caller compare the two paths. One exception: the suppression ([`hmax_row`],
+//! [`row_maxima_hmax`]) compares a centre with the maximum of its neighbours instead of with
+//! each, which selects the same maxima for finite values, and the layers are finite (see
+//! [`hmax_row`]). The portable code stays the default on CPUs without
 //! AVX2 and when the environment variable `PMSLAM_SURF_PORTABLE` is set (to check the two
 //! paths against each other, e.g. with the fingerprint test).
-// The intrinsics need `unsafe` (target features, raw-pointer gathers); each use states why
+// The intrinsics need `unsafe` (target features, raw-pointer reads); each use states why
 // it is sound.
 #![allow(unsafe_code)]
 
@@ -69,9 +72,9 @@ pub(crate) struct CellLattice<'a> {
     pub half: f32,
 }
 
-/// The descriptor's 21x21 exact cells (as `descriptor::exact_cells`) with AVX2 gathers;
-/// `false` (and `cell` untouched) when AVX2 is unavailable or the table is too large for
-/// 32-bit gather indices.
+/// The descriptor's 21x21 exact cells (as `descriptor::exact_cells`) with AVX2 (the table
+/// pairs read by scalar 8-byte loads); `false` (and `cell` untouched) when AVX2 is
+/// unavailable or the table is too large for 32-bit indices.
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn exact_cells(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) -> bool {
     // Indices (and k + stride + 1) must fit i32, positions 2^23 (the rounding trick).
@@ -102,7 +105,7 @@ fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
     let stride = lat.width + 1;
     let d = lat.data;
     // Base pointers of the top and bottom pairs of a table cell (safe slicing:
-    // `stride + 1 < len`); each pair is read as one 64-bit gather element.
+    // `stride + 1 < len`); each pair is read as one 8-byte load.
     let top = d.as_ptr().cast::<i64>();
     let bottom = d[stride..].as_ptr().cast::<i64>();
     let zero = _mm256_setzero_ps();
@@ -506,18 +509,24 @@ fn load_q(r: &[f32], at: usize, q: usize) -> std::arch::x86_64::__m256 {
 }
 
 /// One row of horizontal 3-maxima of a layer seen on its octave's grid: `out[i] =
-/// max(row[(i - 1) q], row[i q], row[(i + 1) q])` for `i` in `lo..=hi` (`lo >= 1`; other
-/// entries untouched). For finite values (the layers are). `false` (and `out` untouched)
-/// without AVX2 or for `q` other than 1 or 2.
-pub(crate) fn hmax_row(row: &[f32], q: usize, lo: usize, hi: usize, out: &mut [f32]) -> bool {
+/// max(row[(i - 1) q], row[i q], row[(i + 1) q])` for `i` in `lo..=hi` (`lo >= 1`, `hi <
+/// out.len()`; other entries untouched), with AVX2 for `q` = 1 or 2.
+///
+/// For finite values only (the maximum then decides "greater than every neighbour" as the
+/// 26 comparisons do; the vector and `f32::max` may differ in the sign of a zero maximum,
+/// which no comparison sees). The layers are finite: each box response is an `i32` times
+/// `1 / (255 L^2)`, at most 2^31 / (255 * 81) ≈ 1.04e5 in magnitude, so a determinant stays
+/// below 2.2e10, and the border is 0.
+pub(crate) fn hmax_row(row: &[f32], q: usize, lo: usize, hi: usize, out: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     if avx2() && (q == 1 || q == 2) && lo >= 1 && hi < out.len() {
         // SAFETY: AVX2 was detected at run time (`avx2()`).
         unsafe { hmax_row_avx2(row, q, lo, hi, out) };
-        return true;
+        return;
     }
-    let _ = (row, q, lo, hi, out);
-    false
+    for i in lo..=hi {
+        out[i] = row[(i - 1) * q].max(row[i * q]).max(row[(i + 1) * q]);
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -543,9 +552,9 @@ fn hmax_row_avx2(row: &[f32], q: usize, lo: usize, hi: usize, out: &mut [f32]) {
 /// The suppression scan of one row from horizontal 3-maxima ([`hmax_row`]): appends to
 /// `out`, in increasing order, every `i` in `lo..=hi` (`lo >= 1`) whose centre `v = own[i q]`
 /// exceeds `threshold`, its row neighbours `own[(i - 1) q]`, `own[(i + 1) q]` and `hmax[k][i]`
-/// for every `k` (the other eight rows of the 3x3x3 neighbourhood). The same maxima as
-/// the 26-neighbour test (`hessian::Neighbourhood::is_maximum`) for finite values (the layers are). `false` (and `out` untouched) without
-/// AVX2 or for `q` other than 1 or 2.
+/// for every `k` (the other eight rows of the 3x3x3 neighbourhood). The same maxima as the
+/// 26-neighbour test (`hessian::Neighbourhood::is_maximum`) for finite values (the layers
+/// are; see [`hmax_row`]). With AVX2 for `q` = 1 or 2.
 pub(crate) fn row_maxima_hmax(
     own: &[f32],
     q: usize,
@@ -553,15 +562,35 @@ pub(crate) fn row_maxima_hmax(
     (lo, hi): (usize, usize),
     threshold: f32,
     out: &mut Vec<usize>,
-) -> bool {
+) {
     #[cfg(target_arch = "x86_64")]
     if avx2() && (q == 1 || q == 2) && lo >= 1 && hmax.iter().all(|h| hi < h.len()) {
         // SAFETY: AVX2 was detected at run time (`avx2()`).
         unsafe { row_maxima_hmax_avx2(own, q, hmax, lo, hi, threshold, out) };
-        return true;
+        return;
     }
-    let _ = (own, q, hmax, lo, hi, threshold, out);
-    false
+    maxima_tail(own, q, hmax, lo..=hi, threshold, out);
+}
+
+/// [`row_maxima_hmax`] one centre at a time over `range`.
+fn maxima_tail(
+    own: &[f32],
+    q: usize,
+    hmax: &[&[f32]; 8],
+    range: std::ops::RangeInclusive<usize>,
+    threshold: f32,
+    out: &mut Vec<usize>,
+) {
+    for i in range {
+        let v = own[i * q];
+        if v > threshold
+            && v > own[(i - 1) * q]
+            && v > own[(i + 1) * q]
+            && hmax.iter().all(|h| v > h[i])
+        {
+            out.push(i);
+        }
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -596,16 +625,7 @@ fn row_maxima_hmax_avx2(
         }
         i += 8;
     }
-    for i in i..=hi {
-        let v = own[i * q];
-        if v > threshold
-            && v > own[(i - 1) * q]
-            && v > own[(i + 1) * q]
-            && hmax.iter().all(|h| v > h[i])
-        {
-            out.push(i);
-        }
-    }
+    maxima_tail(own, q, hmax, i..=hi, threshold, out);
 }
 
 #[cfg(test)]
@@ -625,8 +645,17 @@ mod tests {
         for ratio in [[1, 1, 1], [2, 2, 1], [2, 1, 1], [1, 2, 2], [2, 2, 2]] {
             for _ in 0..50 {
                 let len = 200;
-                let data: Vec<Vec<f32>> =
-                    (0..9).map(|_| (0..len).map(|_| (next() % 6) as f32 * 0.1).collect()).collect();
+                // Both zeros among the values (layers hold -0.0 from 0 times a negative).
+                let data: Vec<Vec<f32>> = (0..9)
+                    .map(|_| {
+                        (0..len)
+                            .map(|_| match next() % 8 {
+                                6 => -0.0,
+                                k => k as f32 * 0.1,
+                            })
+                            .collect()
+                    })
+                    .collect();
                 let rows: [[&[f32]; 3]; 3] =
                     std::array::from_fn(|l| std::array::from_fn(|r| &data[3 * l + r][..]));
                 let (lo, hi, thr) = (1, 60 + (next() % 30) as usize, 0.05);
@@ -641,12 +670,8 @@ mod tests {
                     })
                     .collect();
                 let mut hmax = vec![vec![f32::NAN; hi + 1]; 9];
-                let mut vector = true;
                 for (k, h) in hmax.iter_mut().enumerate() {
-                    vector &= hmax_row(rows[k / 3][k % 3], ratio[k / 3], lo, hi, h);
-                }
-                if !vector {
-                    continue;
+                    hmax_row(rows[k / 3][k % 3], ratio[k / 3], lo, hi, h);
                 }
                 for (k, h) in hmax.iter().enumerate() {
                     let (l, r) = (k / 3, k % 3);
@@ -655,13 +680,14 @@ mod tests {
                         let m = rows[l][r][(i - 1) * q]
                             .max(rows[l][r][i * q])
                             .max(rows[l][r][(i + 1) * q]);
-                        assert_eq!(h[i].to_bits(), m.to_bits());
+                        // Equal values (a zero maximum's sign may differ; no test sees it).
+                        assert!(h[i] == m, "{} vs {m}", h[i]);
                     }
                 }
                 let around: [&[f32]; 8] =
                     std::array::from_fn(|k| &hmax[if k < 4 { k } else { k + 1 }][..]);
                 let mut got = Vec::new();
-                assert!(row_maxima_hmax(rows[1][1], ratio[1], &around, (lo, hi), thr, &mut got));
+                row_maxima_hmax(rows[1][1], ratio[1], &around, (lo, hi), thr, &mut got);
                 assert_eq!(got, want, "{ratio:?}");
             }
         }
@@ -669,8 +695,8 @@ mod tests {
 }
 
 /// The orientation's gradient sum (`descriptor::SurfDescriptor::orientation_with`,
-/// `GradientSum`) with the lattice nodes read by AVX2 gathers: 17 x 17 nodes at columns
-/// `cols` and rows `rows` (`(index, fraction)`, clamped to the image), each row's nodes less
+/// `GradientSum`) with AVX2, the nodes' table pairs read by scalar 8-byte loads: 17 x 17
+/// nodes at columns `cols` and rows `rows` (`(index, fraction)`, clamped to the image), each row's nodes less
 /// its first one, weighted by `mask[row][col]` and summed in lattice order into `(sx, sy)`.
 /// `None` without AVX2 or for a table too large for 32-bit indices.
 #[cfg(target_arch = "x86_64")]
@@ -919,7 +945,7 @@ pub(crate) fn avx512() -> bool {
 }
 
 /// [`det_lanes`] on eight points with AVX-512F; `None` without it (or for a table too large
-/// for the gathers' indices).
+/// for its index arithmetic).
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn det_lanes8(
     data: &[u32],
@@ -990,14 +1016,15 @@ fn at_node_pd8(
 ) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m512d) {
     use std::arch::x86_64::*;
     let k = _mm512_add_epi64(j, i);
-    // SAFETY: the only caller (`det_lanes8_avx512`) passes `ptrs` = the table and the table
-    // from entry `stride` on, and node indices clamped to `0..=width - 1` and
-    // `0..=height - 1` (`axis_pd8`), so `k + stride + 1 <= (height + 1) * stride - 1 <
-    // data.len()`: every 8-byte element (entries k, k + 1 of either) lies inside the table.
-    // Scalar loads, as in `exact_cells_avx2` (faster than the gathers on Zen 4).
+    // Scalar loads of the table pairs, as in `exact_cells_avx2` (faster than the gathers on
+    // Zen 4).
     let mut idx = [0i64; 8];
     // SAFETY: `idx` holds eight i64 (unaligned store).
     unsafe { _mm512_storeu_si512(idx.as_mut_ptr().cast(), k) };
+    // SAFETY: the only caller (`det_lanes8_avx512`) passes `ptrs` = the table and the table
+    // from entry `stride` on, and node indices clamped to `0..=width - 1` and
+    // `0..=height - 1` (`axis_pd8`), so `k + stride + 1 <= (height + 1) * stride - 1 <
+    // data.len()`: every 8-byte read (entries k, k + 1 of either) lies inside the table.
     let pair = |base: *const i64, k: i64| unsafe { base.byte_add(4 * k as usize).read_unaligned() };
     let eight = |base: *const i64| {
         _mm512_set_epi64(
