@@ -581,9 +581,10 @@ const MAGIC: f32 = 8_388_608.0;
 /// The bits of [`MAGIC`].
 const MAGIC_BITS: i32 = 0x4B00_0000;
 
-/// A box corner (as `Corner::from_cell`) at table index `k` with fractions `fu`, `fv`.
+/// A box corner at table index `k` with fractions `fu`, `fv`: the entry `T[k]` and the
+/// bilinear increment over it (see [`Corner`]); the one scalar corner read of the crate.
 #[inline(always)]
-fn corner_at(d: &[u32], stride: usize, k: usize, fu: f32, fv: f32) -> (u32, f32) {
+pub(super) fn corner_at(d: &[u32], stride: usize, k: usize, fu: f32, fv: f32) -> (u32, f32) {
     // The far corner first: its bounds check is the one that fails, if any.
     let e = d[k + stride + 1];
     let (a, b, c) = (d[k], d[k + 1], d[k + stride]);
@@ -700,15 +701,8 @@ impl Corner {
     #[inline]
     fn from_cell(integral: &IntegralImage, iu: usize, fu: f32, iv: usize, fv: f32) -> Self {
         let stride = integral.stride();
-        let d = integral.data();
-        let k = iv * stride + iu;
-        // One slice covering both rows: one bounds check for the four reads.
-        let cell = &d[k..k + stride + 2];
-        let (a, b, c, e) = (cell[0], cell[1], cell[stride], cell[stride + 1]);
-        let db = b.wrapping_sub(a) as i32 as f32;
-        let dc = c.wrapping_sub(a) as i32 as f32;
-        let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;
-        Self { base: a, frac: fu * db + fv * dc + fu * fv * de }
+        let (base, frac) = corner_at(integral.data(), stride, iv * stride + iu, fu, fv);
+        Self { base, frac }
     }
 
     /// `sum(weight * value)` over corners whose weights sum to zero (a box or a wavelet): the

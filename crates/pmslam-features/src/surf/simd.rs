@@ -98,6 +98,69 @@ pub(crate) fn exact_cells(_: &CellLattice<'_>, _: &mut [[f32; 21]; 21]) -> bool 
     false
 }
 
+/// `descriptor::corner_at` on the eight table indices of `k`: `(T[k], the bilinear
+/// increment)` per lane, with fractions `fu`, `fv`. The table pairs `[k, k + 1]` are read by
+/// scalar 8-byte loads from `top` (the table) and `bottom` (the table from entry `stride`):
+/// on this Zen 4 they beat `vpgatherdq` (describe 4.34 -> 3.88 ms per frame of 1000 points;
+/// AVX-512's eight-element gathers were slower still). Shared by the descriptor cells and
+/// the orientation's gradient sum.
+///
+/// # Safety
+/// AVX2 must be available, and for every lane `k + stride + 1` must be an entry of the table
+/// behind `top` (so both 8-byte reads, at `top + 4 k` and `bottom + 4 k`, are inside it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn corners8(
+    top: *const i64,
+    bottom: *const i64,
+    k: std::arch::x86_64::__m256i,
+    fu: std::arch::x86_64::__m256,
+    fv: std::arch::x86_64::__m256,
+) -> (std::arch::x86_64::__m256i, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    // Lanes 0, 1, 4, 5 load into `t0` / `b0`, 2, 3, 6, 7 into `t1` / `b1` (pairs [entry k,
+    // k + 1]), so the even and odd entries of (t0, t1) per 128-bit half are lanes 0..8 in
+    // order.
+    let mut idx = [0i32; 8];
+    // SAFETY: `idx` holds eight i32 (unaligned store).
+    unsafe { _mm256_storeu_si256(idx.as_mut_ptr().cast(), k) };
+    // SAFETY: inside the table, by the caller's guarantee.
+    let pair = |base: *const i64, k: i32| unsafe { base.byte_add(4 * k as usize).read_unaligned() };
+    let four = |base: *const i64, [p, q, r, s]: [usize; 4]| {
+        _mm256_set_epi64x(
+            pair(base, idx[s]),
+            pair(base, idx[r]),
+            pair(base, idx[q]),
+            pair(base, idx[p]),
+        )
+    };
+    let (t0, t1) = (four(top, [0, 1, 4, 5]), four(top, [2, 3, 6, 7]));
+    let (b0, b1) = (four(bottom, [0, 1, 4, 5]), four(bottom, [2, 3, 6, 7]));
+    let even = |x: __m256i, y: __m256i| {
+        _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
+            _mm256_castsi256_ps(x),
+            _mm256_castsi256_ps(y),
+        ))
+    };
+    let odd = |x: __m256i, y: __m256i| {
+        _mm256_castps_si256(_mm256_shuffle_ps::<0b11_01_11_01>(
+            _mm256_castsi256_ps(x),
+            _mm256_castsi256_ps(y),
+        ))
+    };
+    let (a, b, c, e) = (even(t0, t1), odd(t0, t1), even(b0, b1), odd(b0, b1));
+    let ba = _mm256_sub_epi32(b, a);
+    let db = _mm256_cvtepi32_ps(ba);
+    let dc = _mm256_cvtepi32_ps(_mm256_sub_epi32(c, a));
+    let de = _mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_sub_epi32(e, c), ba));
+    let f = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(fu, db), _mm256_mul_ps(fv, dc)),
+        _mm256_mul_ps(_mm256_mul_ps(fu, fv), de),
+    );
+    (a, f)
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
@@ -131,52 +194,12 @@ fn exact_cells_avx2(lat: &CellLattice<'_>, cell: &mut [[f32; 21]; 21]) {
         (k, _mm256_sub_ps(u, _mm256_cvtepi32_ps(k)))
     };
     // `descriptor::corner_at` on eight table indices.
-    let corner = |k: __m256i, fu: __m256, fv: __m256| -> (__m256i, __m256) {
-        // Lanes 0, 1, 4, 5 load into `t0` / `b0`, 2, 3, 6, 7 into `t1` / `b1` (pairs [entry
-        // k, k + 1]), so the even and odd entries of (t0, t1) per 128-bit half are lanes 0..8
-        // in order. Scalar loads: on this Zen 4 they beat `vpgatherdq` (describe 4.34 -> 3.88
-        // ms per frame of 1000 points; AVX-512's eight-element gathers were slower still).
-        let mut idx = [0i32; 8];
-        // SAFETY: `idx` holds eight i32 (unaligned store).
-        unsafe { _mm256_storeu_si256(idx.as_mut_ptr().cast(), k) };
+    let corner = |k: __m256i, fu: __m256, fv: __m256| {
         // SAFETY: every index is `ky * stride + kx` with `0 <= kx <= width - 1` and
         // `0 <= ky <= height - 1` (clamped by `axis`), so `k + stride + 1 <= (height + 1) *
-        // stride - 1 < data.len()`: each 8-byte read (entries k, k + 1 from `d`, or
-        // k + stride, k + stride + 1) lies inside `d`.
-        let pair =
-            |base: *const i64, k: i32| unsafe { base.byte_add(4 * k as usize).read_unaligned() };
-        let four = |base: *const i64, [p, q, r, s]: [usize; 4]| {
-            _mm256_set_epi64x(
-                pair(base, idx[s]),
-                pair(base, idx[r]),
-                pair(base, idx[q]),
-                pair(base, idx[p]),
-            )
-        };
-        let (t0, t1) = (four(top, [0, 1, 4, 5]), four(top, [2, 3, 6, 7]));
-        let (b0, b1) = (four(bottom, [0, 1, 4, 5]), four(bottom, [2, 3, 6, 7]));
-        let even = |x: __m256i, y: __m256i| {
-            _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
-                _mm256_castsi256_ps(x),
-                _mm256_castsi256_ps(y),
-            ))
-        };
-        let odd = |x: __m256i, y: __m256i| {
-            _mm256_castps_si256(_mm256_shuffle_ps::<0b11_01_11_01>(
-                _mm256_castsi256_ps(x),
-                _mm256_castsi256_ps(y),
-            ))
-        };
-        let (a, b, c, e) = (even(t0, t1), odd(t0, t1), even(b0, b1), odd(b0, b1));
-        let ba = _mm256_sub_epi32(b, a);
-        let db = _mm256_cvtepi32_ps(ba);
-        let dc = _mm256_cvtepi32_ps(_mm256_sub_epi32(c, a));
-        let de = _mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_sub_epi32(e, c), ba));
-        let f = _mm256_add_ps(
-            _mm256_add_ps(_mm256_mul_ps(fu, db), _mm256_mul_ps(fv, dc)),
-            _mm256_mul_ps(_mm256_mul_ps(fu, fv), de),
-        );
-        (a, f)
+        // stride - 1 < data.len()`; `top` and `bottom` are the table at entries 0 and
+        // `stride`; AVX2 is enabled in this function.
+        unsafe { corners8(top, bottom, k, fu, fv) }
     };
     let (sin, cos) = (_mm256_set1_ps(lat.sin), _mm256_set1_ps(lat.cos));
     let (kx, ky, side) = (_mm256_set1_ps(lat.x), _mm256_set1_ps(lat.y), _mm256_set1_ps(lat.s));
@@ -524,7 +547,12 @@ pub(crate) fn hmax_row(row: &[f32], q: usize, lo: usize, hi: usize, out: &mut [f
         unsafe { hmax_row_avx2(row, q, lo, hi, out) };
         return;
     }
-    for i in lo..=hi {
+    hmax_tail(row, q, lo..=hi, out);
+}
+
+/// [`hmax_row`] one entry at a time over `range`.
+fn hmax_tail(row: &[f32], q: usize, range: std::ops::RangeInclusive<usize>, out: &mut [f32]) {
+    for i in range {
         out[i] = row[(i - 1) * q].max(row[i * q]).max(row[(i + 1) * q]);
     }
 }
@@ -544,9 +572,7 @@ fn hmax_row_avx2(row: &[f32], q: usize, lo: usize, hi: usize, out: &mut [f32]) {
         unsafe { _mm256_storeu_ps(out[i..i + 8].as_mut_ptr(), m) };
         i += 8;
     }
-    for i in i..=hi {
-        out[i] = row[(i - 1) * q].max(row[i * q]).max(row[(i + 1) * q]);
-    }
+    hmax_tail(row, q, i..=hi, out);
 }
 
 /// The suppression scan of one row from horizontal 3-maxima ([`hmax_row`]): appends to
@@ -768,59 +794,14 @@ fn gradient_sum_avx2(
         let mut v = [0.0f64; 17];
         // The last node, as `Corner::from_cell`.
         let (iu, fu) = cols[16];
-        let k = iv * stride + iu;
-        let cell = &data[k..k + stride + 2];
-        let (a, b, c, e) = (cell[0], cell[1], cell[stride], cell[stride + 1]);
-        let db = b.wrapping_sub(a) as i32 as f32;
-        let dc = c.wrapping_sub(a) as i32 as f32;
-        let de = e.wrapping_sub(c).wrapping_sub(b.wrapping_sub(a)) as i32 as f32;
-        let last = (a, fu * db + fv * dc + fu * fv * de);
+        let last = super::descriptor::corner_at(data, stride, iv * stride + iu, fu, fv);
         let mut base0 = 0u32;
         for h in 0..2 {
             let k = _mm256_add_epi32(ci[h], _mm256_set1_epi32(row));
-            // Scalar loads, as in `exact_cells_avx2`: lanes 0, 1, 4, 5 into `t0` / `b0`,
-            // 2, 3, 6, 7 into `t1` / `b1`.
-            let mut idx = [0i32; 8];
-            // SAFETY: `idx` holds eight i32 (unaligned store).
-            unsafe { _mm256_storeu_si256(idx.as_mut_ptr().cast(), k) };
             // SAFETY: `k = iv * stride + iu` with `iu < width`, `iv < height` (checked by
-            // `gradient_sum`), so `k + stride + 1 < (height + 1) * stride = data.len()`: each
-            // 8-byte read (entries k, k + 1 of `data` or of `data[stride..]`) is inside.
-            let pair = |base: *const i64, k: i32| unsafe {
-                base.byte_add(4 * k as usize).read_unaligned()
-            };
-            let four = |base: *const i64, [p, q, r, s]: [usize; 4]| {
-                _mm256_set_epi64x(
-                    pair(base, idx[s]),
-                    pair(base, idx[r]),
-                    pair(base, idx[q]),
-                    pair(base, idx[p]),
-                )
-            };
-            let (t0, t1) = (four(top, [0, 1, 4, 5]), four(top, [2, 3, 6, 7]));
-            let (b0, b1) = (four(bottom, [0, 1, 4, 5]), four(bottom, [2, 3, 6, 7]));
-            let even = |x: __m256i, y: __m256i| {
-                _mm256_castps_si256(_mm256_shuffle_ps::<0b10_00_10_00>(
-                    _mm256_castsi256_ps(x),
-                    _mm256_castsi256_ps(y),
-                ))
-            };
-            let odd = |x: __m256i, y: __m256i| {
-                _mm256_castps_si256(_mm256_shuffle_ps::<0b11_01_11_01>(
-                    _mm256_castsi256_ps(x),
-                    _mm256_castsi256_ps(y),
-                ))
-            };
-            let (a, b, c, e) = (even(t0, t1), odd(t0, t1), even(b0, b1), odd(b0, b1));
-            let ba = _mm256_sub_epi32(b, a);
-            let db = _mm256_cvtepi32_ps(ba);
-            let dc = _mm256_cvtepi32_ps(_mm256_sub_epi32(c, a));
-            let de = _mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_sub_epi32(e, c), ba));
-            let fu = cf[h];
-            let frac = _mm256_add_ps(
-                _mm256_add_ps(_mm256_mul_ps(fu, db), _mm256_mul_ps(fv_v, dc)),
-                _mm256_mul_ps(_mm256_mul_ps(fu, fv_v), de),
-            );
+            // `gradient_sum`), so `k + stride + 1 < (height + 1) * stride = data.len()`; `top`
+            // and `bottom` are the table at entries 0 and `stride`; AVX2 is enabled here.
+            let (a, frac) = unsafe { corners8(top, bottom, k, cf[h], fv_v) };
             if h == 0 {
                 base0 = _mm256_extract_epi32::<0>(a) as u32;
             }
