@@ -802,11 +802,9 @@ mod tests {
 
     /// A noise texture and its table (tests of the vector kernels).
     fn noise_table(w: u32, h: u32, seed: u64) -> IntegralImage {
-        let mut state = seed | 1;
+        let mut rng = crate::surf::xorshift(seed | 1);
         let img = image::GrayImage::from_fn(w, h, |_, _| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = rng();
             image::Luma([(state >> 56) as u8])
         });
         IntegralImage::from_gray(&img)
@@ -816,13 +814,11 @@ mod tests {
     fn vector_descriptor_sums_equal_the_reference_sums_bit_for_bit() {
         let d = SurfDescriptor::new(DescriptorParams::default()).expect("valid parameters");
         let dense = d.dense_bins.as_ref().expect("soft bins by default");
-        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rng = crate::surf::xorshift(0x2545_f491_4f6c_dd1du64);
         for round in 0..200 {
             let cell: [[f32; CELLS]; CELLS] = std::array::from_fn(|_| {
                 std::array::from_fn(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
+                    let state = rng();
                     // Signed values of mixed magnitude, with exact zeros and -0.0.
                     match state % 9 {
                         0 => 0.0,
@@ -851,11 +847,9 @@ mod tests {
         // Points inside, across the border and outside, at many scales and angles; on a CPU
         // without AVX2 both runs take the portable path.
         let table = noise_table(67, 45, 0x9e37_79b9_7f4a_7c15);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rng = crate::surf::xorshift(0x2545_f491_4f6c_dd1du64);
         let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = rng();
             (state >> 40) as f32 / (1u64 << 24) as f32
         };
         for _ in 0..400 {
@@ -883,11 +877,9 @@ mod tests {
     fn vector_gradient_sums_equal_the_portable_sums_bit_for_bit() {
         let table = noise_table(61, 53, 0x2545_f491_4f6c_dd1d);
         let surf = SurfDescriptor::new(DescriptorParams::default()).expect("valid parameters");
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = crate::surf::xorshift(0x9e37_79b9_7f4a_7c15u64);
         let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = rng();
             (state >> 40) as f32 / (1u64 << 24) as f32
         };
         for _ in 0..300 {

@@ -1279,11 +1279,9 @@ mod tests {
     fn the_real_valued_filter_equals_the_layers_at_their_sizes() {
         // Two implementations of the same filter: whole-pixel box rows (fill_layer) and
         // bilinear real-valued boxes (det_at), on a noise texture.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rng = crate::surf::xorshift(0x2545_f491_4f6c_dd1du64);
         let img = GrayImage::from_fn(96, 96, |_, _| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = rng();
             image::Luma([(state >> 56) as u8])
         });
         let integral = IntegralImage::from_gray(&img);
@@ -1306,11 +1304,9 @@ mod tests {
     }
 
     fn noise(w: u32, h: u32) -> IntegralImage {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rng = crate::surf::xorshift(0x9e37_79b9_7f4a_7c15u64);
         IntegralImage::from_gray(&GrayImage::from_fn(w, h, |_, _| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = rng();
             image::Luma([(state >> 56) as u8])
         }))
     }
@@ -1386,13 +1382,7 @@ mod tests {
 
     #[test]
     fn strongest_equals_a_stable_sort_and_cut() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::surf::xorshift(0x9e37_79b9_7f4a_7c15u64);
         for len in [0, 1, 5, 100, 1000] {
             // Few distinct responses (many ties), -0.0 and 0.0 among them; x tells points apart.
             let points: Vec<Keypoint> = (0..len)
@@ -1476,11 +1466,9 @@ mod tests {
     #[test]
     fn vector_determinants_equal_det_at_bit_for_bit() {
         let integral = noise(97, 83);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rng = crate::surf::xorshift(0x2545_f491_4f6c_dd1du64);
         let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = rng();
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
         for _ in 0..500 {

@@ -228,9 +228,9 @@ mod tests {
             w in 1u32..20, h in 1u32..20, seed in any::<u64>(),
             x0 in -3isize..25, y0 in -3isize..25, dx in 0isize..25, dy in 0isize..25,
         ) {
-            let mut state = seed | 1;
+            let mut rng = crate::surf::xorshift(seed | 1);
             let img = GrayImage::from_fn(w, h, |_, _| {
-                state ^= state << 13; state ^= state >> 7; state ^= state << 17;
+                let state = rng();
                 image::Luma([(state & 0xff) as u8])
             });
             let table = IntegralImage::from_gray(&img);
@@ -253,9 +253,9 @@ mod tests {
             w in 1u32..16, h in 1u32..16, seed in any::<u64>(),
             x0 in -3.0f64..18.0, y0 in -3.0f64..18.0, dx in 0.01f64..12.0, dy in 0.01f64..12.0,
         ) {
-            let mut state = seed | 1;
+            let mut rng = crate::surf::xorshift(seed | 1);
             let img = GrayImage::from_fn(w, h, |_, _| {
-                state ^= state << 13; state ^= state >> 7; state ^= state << 17;
+                let state = rng();
                 image::Luma([(state & 0xff) as u8])
             });
             let table = IntegralImage::from_gray(&img);

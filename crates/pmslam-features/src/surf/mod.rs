@@ -26,6 +26,19 @@ pub use integral::IntegralImage;
 pub use matcher::{Match, Matcher, MatcherParams, squared_distance};
 
 use crate::track::{DescriptorTracker, TrackerParams};
+
+/// The xorshift64 generator (shifts 13, 7, 17) the unit tests draw their data from: each call
+/// steps the state and returns it.
+#[cfg(test)]
+pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> u64 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    }
+}
 use crate::{Detection, DetectionKind, FeatureError, FeatureStage, TrackedFeature};
 
 /// All SURF tuning: detector and descriptor.

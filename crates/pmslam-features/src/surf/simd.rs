@@ -661,13 +661,7 @@ mod tests {
     #[test]
     fn maxima_from_horizontal_maxima_equal_the_scalar_scan() {
         // Finite coarse values (many ties), every ratio of the own layer and of the others.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::surf::xorshift(0x2545_f491_4f6c_dd1du64);
         for ratio in [[1, 1, 1], [2, 2, 1], [2, 1, 1], [1, 2, 2], [2, 2, 2]] {
             for _ in 0..50 {
                 let len = 200;
