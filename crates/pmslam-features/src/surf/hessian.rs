@@ -291,7 +291,6 @@ impl FastHessian {
             },
         );
         let phases = &self.phases;
-        let table = |octave: usize| Some(&phases[octave]);
         let params = &self.params;
         let (first, rest) = (&*first, rest);
         // The layers past the first octave's, by octave: two each.
@@ -299,7 +298,8 @@ impl FastHessian {
             || suppress_octave(params, integral, 0, Self::octave_layers(first, &[], 0)),
             || {
                 rest.par_chunks_mut(2).enumerate().for_each(|(k, pair)| {
-                    let phases = table(k + 1);
+                    // Octave k + 1: step 2 and more, always split.
+                    let phases = Some(&phases[k + 1]);
                     pair.par_iter_mut().for_each(|layer| fill_layer(layer, integral, phases, avx2));
                 });
             },
