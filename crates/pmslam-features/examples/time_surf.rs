@@ -23,32 +23,56 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut detect_ms = Vec::new();
     let mut describe_ms = Vec::new();
     let mut n = 0;
-    // Inside the pool (as the criterion bench): the parallel loops then start on a worker
-    // instead of paying a cross-thread wake-up each.
+    // By default the loop runs inside the pool: the parallel loops then start on a worker
+    // instead of paying a cross-thread wake-up each. `TIME_SURF_ENTER=frame` enters the pool
+    // once per frame instead, as the criterion bench does per iteration.
+    let enter = std::env::var("TIME_SURF_ENTER").unwrap_or_default();
+    let per_frame = enter == "frame";
     let pool = rayon::ThreadPoolBuilder::new().build()?;
-    pool.install(|| {
+    let mut frame = || {
+        let t0 = Instant::now();
+        let mut kps = surf.detect(&img);
+        let t1 = Instant::now();
+        let desc = surf.describe(&mut kps);
+        let t2 = Instant::now();
+        n = desc.len();
+        detect_ms.push((t1 - t0).as_secs_f64() * 1e3);
+        describe_ms.push((t2 - t1).as_secs_f64() * 1e3);
+    };
+    let mut wall_ms = Vec::with_capacity(iterations);
+    if enter == "call" {
         for _ in 0..iterations {
-            let t0 = Instant::now();
-            let mut kps = surf.detect(&img);
-            let t1 = Instant::now();
-            let desc = surf.describe(&mut kps);
-            let t2 = Instant::now();
-            n = desc.len();
-            detect_ms.push((t1 - t0).as_secs_f64() * 1e3);
-            describe_ms.push((t2 - t1).as_secs_f64() * 1e3);
+            let t = Instant::now();
+            frame();
+            wall_ms.push(t.elapsed().as_secs_f64() * 1e3);
         }
-    });
+    } else if per_frame {
+        for _ in 0..iterations {
+            let t = Instant::now();
+            pool.install(&mut frame);
+            wall_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+    } else {
+        pool.install(|| {
+            for _ in 0..iterations {
+                let t = Instant::now();
+                frame();
+                wall_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+        });
+    }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         (v[v.len() / 2], v[0])
     };
     let (d, dmin) = median(&mut detect_ms);
     let (e, emin) = median(&mut describe_ms);
+    let (wall, wall_min) = median(&mut wall_ms);
     println!(
-        "{} points; detect {d:.2} ms (min {dmin:.2}), describe {e:.2} ms (min {emin:.2}), total median {:.2} ms, {} threads",
-        n,
-        d + e,
-        pool.current_num_threads()
+        "{n} points; detect {d:.2} ms (min {dmin:.2}), describe {e:.2} ms (min {emin:.2}), \
+         frame median {wall:.2} ms (min {wall_min:.2}), {} threads, pool entered once per {}",
+        pool.current_num_threads(),
+        if per_frame { "frame" } else { "run" }
     );
     Ok(())
 }

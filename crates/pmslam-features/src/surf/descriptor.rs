@@ -239,6 +239,14 @@ impl SurfDescriptor {
         integral: &IntegralImage,
         keypoints: &mut [Keypoint],
     ) -> Vec<Descriptor> {
+        super::on_pool(|| self.describe_in_pool(integral, keypoints))
+    }
+
+    fn describe_in_pool(
+        &self,
+        integral: &IntegralImage,
+        keypoints: &mut [Keypoint],
+    ) -> Vec<Descriptor> {
         if integral.width() == 0 || integral.height() == 0 {
             // Nothing to sample: every descriptor is the all-zero vector.
             return keypoints
@@ -251,6 +259,7 @@ impl SurfDescriptor {
         }
         keypoints
             .par_iter_mut()
+            .with_max_len(super::task_len(16))
             .map_init(
                 || Vec::with_capacity(self.orientation_samples.len()),
                 |scratch, kp| {

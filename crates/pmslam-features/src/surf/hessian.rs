@@ -230,6 +230,10 @@ impl FastHessian {
 
     /// Finds the interest points of the image behind `integral`, strongest first.
     pub fn detect(&mut self, integral: &IntegralImage) -> Vec<Keypoint> {
+        super::on_pool(|| self.detect_in_pool(integral))
+    }
+
+    fn detect_in_pool(&mut self, integral: &IntegralImage) -> Vec<Keypoint> {
         let (w, h) = (integral.width(), integral.height());
         // Smaller than the first filter (or empty): nothing to evaluate.
         if w < BASE_FILTER_SIDE + 2 || h < BASE_FILTER_SIDE + 2 {
@@ -241,6 +245,7 @@ impl FastHessian {
             // The same per-point steps, their determinants computed in lanes across points.
             points
                 .par_chunks_mut(BATCH)
+                .with_max_len(super::task_len(4))
                 .for_each(|chunk| refine_batch(integral, chunk, scale, position));
             return points;
         }
@@ -465,6 +470,7 @@ fn maxima_in_bands(
     let row = |l: usize, r: usize| &views[l].det[r * views[l].row..];
     (0..bands)
         .into_par_iter()
+        .with_max_len(super::task_len(1))
         .flat_map_iter(|b| {
             let j0 = lo_y + b * BAND;
             let j1 = (j0 + BAND - 1).min(hi_y);
@@ -1085,24 +1091,31 @@ fn fill_layer(
     // The entries of each combined row (see `RowSums`) that the taps read.
     let spans = [Spans::new(&cols_xx, n), Spans::new(&cols_yy, n), Spans::new(&cols_xy, n)];
     let taps = Taps { xx: cols_xx, yy: cols_yy, xy: cols_xy, n };
-    layer.det.par_chunks_mut(cols).enumerate().skip(k_lo).take(ky_hi + 1 - k_lo).for_each_init(
-        || RowSums::new(row_len),
-        |sums, (j, out)| {
-            let y = (j * step) as isize;
-            // Table row `y + r`.
-            let row = |r: isize| -> &[u32] {
-                let start = (y + r) as usize * row_len;
-                &data[start..start + row_len]
-            };
-            let rows = TapRows {
-                xx: [row(-l + 1), row(l)],
-                yy: [row(-o), row(-hm), row(hm + 1), row(o + 1)],
-                xy: [row(-l), row(0), row(1), row(l + 1)],
-            };
-            let out = &mut out[k_lo..k_lo + n];
-            fill_row(avx2, out, &rows, &spans, &taps, sums, inv_area);
-        },
-    );
+    layer
+        .det
+        .par_chunks_mut(cols)
+        .enumerate()
+        .skip(k_lo)
+        .take(ky_hi + 1 - k_lo)
+        .with_max_len(super::task_len(16))
+        .for_each_init(
+            || RowSums::new(row_len),
+            |sums, (j, out)| {
+                let y = (j * step) as isize;
+                // Table row `y + r`.
+                let row = |r: isize| -> &[u32] {
+                    let start = (y + r) as usize * row_len;
+                    &data[start..start + row_len]
+                };
+                let rows = TapRows {
+                    xx: [row(-l + 1), row(l)],
+                    yy: [row(-o), row(-hm), row(hm + 1), row(o + 1)],
+                    xy: [row(-l), row(0), row(1), row(l + 1)],
+                };
+                let out = &mut out[k_lo..k_lo + n];
+                fill_row(avx2, out, &rows, &spans, &taps, sums, inv_area);
+            },
+        );
 }
 
 /// Up to four disjoint ranges `[start, end)` of a table row: the union of `[c, c + n)` over

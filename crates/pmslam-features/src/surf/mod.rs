@@ -26,6 +26,23 @@ pub use integral::IntegralImage;
 pub use matcher::{Match, Matcher, MatcherParams, squared_distance};
 
 use crate::track::{DescriptorTracker, TrackerParams};
+use crate::{Detection, DetectionKind, FeatureError, FeatureStage, TrackedFeature};
+
+/// The most items one rayon task of a SURF loop takes, `items`, when the pool has more than
+/// one worker. Short tasks keep the workers even when one of them is slowed or preempted part
+/// way through a loop (a shared machine): the other takes the rest instead of waiting at the
+/// join for a long task. With one worker each loop stays one task.
+pub(crate) fn task_len(items: usize) -> usize {
+    if rayon::current_num_threads() > 1 { items } else { usize::MAX }
+}
+
+/// Runs `op` on a worker of the current rayon pool (the global one when called from outside
+/// any pool), entering the pool once for all of `op`'s parallel loops: from outside, each loop
+/// would enter it by itself (a cross-thread hand-over and wake-up each), and the serial steps
+/// between them would run while the workers sleep. Inside a pool `op` just runs.
+pub(crate) fn on_pool<R: Send>(op: impl FnOnce() -> R + Send) -> R {
+    if rayon::current_thread_index().is_some() { op() } else { rayon::scope(|_| op()) }
+}
 
 /// The xorshift64 generator (shifts 13, 7, 17) the unit tests draw their data from: each call
 /// steps the state and returns it.
@@ -39,7 +56,6 @@ pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> u64 {
         state
     }
 }
-use crate::{Detection, DetectionKind, FeatureError, FeatureStage, TrackedFeature};
 
 /// All SURF tuning: detector and descriptor.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -110,8 +126,10 @@ impl Surf {
 
     /// Interest points only (no orientation), strongest first.
     pub fn detect(&mut self, image: &GrayImage) -> Vec<Keypoint> {
-        self.integral.compute(image);
-        self.hessian.detect(&self.integral)
+        on_pool(|| {
+            self.integral.compute(image);
+            self.hessian.detect(&self.integral)
+        })
     }
 
     /// Orientations and descriptors of `keypoints` found in the image last passed to
@@ -122,9 +140,11 @@ impl Surf {
 
     /// Detection followed by description.
     pub fn detect_and_describe(&mut self, image: &GrayImage) -> SurfFeatures {
-        let mut keypoints = self.detect(image);
-        let descriptors = self.describe(&mut keypoints);
-        SurfFeatures { keypoints, descriptors }
+        on_pool(|| {
+            let mut keypoints = self.detect(image);
+            let descriptors = self.describe(&mut keypoints);
+            SurfFeatures { keypoints, descriptors }
+        })
     }
 
     /// The integral image of the last frame.
@@ -198,5 +218,31 @@ impl FeatureStage for SurfStage {
     fn reset(&mut self) {
         self.tracker.reset();
         self.last.clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{on_pool, task_len};
+
+    #[test]
+    fn on_pool_runs_on_a_worker_from_outside_and_in_place_inside() {
+        // The test thread is no rayon worker: `on_pool` moves the work onto one.
+        assert!(rayon::current_thread_index().is_none());
+        assert!(on_pool(|| rayon::current_thread_index().is_some()));
+        // Inside a pool it stays on the calling worker.
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        pool.install(|| {
+            let here = rayon::current_thread_index();
+            assert_eq!(on_pool(rayon::current_thread_index), here);
+        });
+    }
+
+    #[test]
+    fn task_len_bounds_tasks_only_with_several_workers() {
+        for (threads, expected) in [(1, usize::MAX), (2, 16)] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            assert_eq!(pool.install(|| task_len(16)), expected);
+        }
     }
 }
