@@ -26,7 +26,7 @@ fn bench(c: &mut Criterion) {
         group.sample_size(30);
         group.bench_function("integral", |b| {
             let mut ii = IntegralImage::new();
-            b.iter(|| ii.compute(&img));
+            b.iter(|| pool.install(|| ii.compute(&img)));
         });
         group.bench_function("detect", |b| b.iter(|| pool.install(|| surf.detect(&img))));
         let keypoints = surf.detect(&img);

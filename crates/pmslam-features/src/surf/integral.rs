@@ -1,6 +1,7 @@
 //! The integral image (summed-area table) that makes every SURF box filter cost four lookups.
 
 use image::GrayImage;
+use rayon::prelude::*;
 
 /// Summed-area table of an 8-bit image: `at(x, y)` = sum of the pixels in columns `0..x`
 /// and rows `0..y` (a `(width + 1) x (height + 1)` table with a zero first row and column).
@@ -14,6 +15,32 @@ pub struct IntegralImage {
     width: usize,
     height: usize,
     data: Vec<u32>,
+}
+
+/// Fewest rows per band of a parallel [`IntegralImage::compute`]: below it the bands' carry
+/// pass costs more than the split saves.
+const MIN_BAND_ROWS: usize = 64;
+
+/// One table row (`stride` entries, the first 0) from the pixel row `src` and the table row
+/// `above` (`None`: a zero row, the top of a band).
+#[inline]
+fn sum_row(row: &mut [u32], above: Option<&[u32]>, src: &[u8]) {
+    row[0] = 0;
+    let mut run = 0u32;
+    match above {
+        Some(above) => {
+            for ((out, &up), &p) in row[1..].iter_mut().zip(&above[1..]).zip(src) {
+                run = run.wrapping_add(u32::from(p));
+                *out = up.wrapping_add(run);
+            }
+        }
+        None => {
+            for (out, &p) in row[1..].iter_mut().zip(src) {
+                run = run.wrapping_add(u32::from(p));
+                *out = run;
+            }
+        }
+    }
 }
 
 /// Node indices and fractions along one axis (see [`IntegralImage::axes`]).
@@ -34,8 +61,19 @@ impl IntegralImage {
         table
     }
 
-    /// Recomputes the table for `image`, reusing the allocation.
+    /// Recomputes the table for `image`, reusing the allocation. On a pool of several workers
+    /// the rows are split into bands, one per worker (see [`IntegralImage::compute_bands`]).
     pub fn compute(&mut self, image: &GrayImage) {
+        let bands = rayon::current_num_threads().min(image.height() as usize / MIN_BAND_ROWS);
+        self.compute_bands(image, bands.max(1));
+    }
+
+    /// [`IntegralImage::compute`] with the rows split into `bands` bands (at least one), the
+    /// same table for any count: each band is summed from a zero row above it, in parallel,
+    /// then the bands past the first add their carry, the table row above them (the running
+    /// sum of the earlier bands' last rows), in parallel by rows. Wrapping `u32` additions
+    /// are associative, so the bands' sums are the serial ones bit for bit.
+    pub(crate) fn compute_bands(&mut self, image: &GrayImage, bands: usize) {
         let (w, h) = (image.width() as usize, image.height() as usize);
         self.width = w;
         self.height = h;
@@ -44,21 +82,42 @@ impl IntegralImage {
         // buffer is only zero-filled where it grows.
         self.data.resize(stride * (h + 1), 0);
         self.data[..stride].fill(0);
-        for row in self.data.chunks_exact_mut(stride) {
-            row[0] = 0;
+        if h == 0 {
+            return;
         }
         let pixels = image.as_raw();
-        for y in 0..h {
-            let (above, rest) = self.data.split_at_mut((y + 1) * stride);
-            let above = &above[y * stride..];
-            let row = &mut rest[..stride];
-            let src = &pixels[y * w..(y + 1) * w];
-            let mut run = 0u32;
-            for x in 0..w {
-                run = run.wrapping_add(u32::from(src[x]));
-                row[x + 1] = above[x + 1].wrapping_add(run);
+        let band_rows = h.div_ceil(bands.clamp(1, h));
+        let body = &mut self.data[stride..];
+        let sum_band = |b: usize, band: &mut [u32]| {
+            let mut above: Option<&[u32]> = None;
+            for (r, row) in band.chunks_exact_mut(stride).enumerate() {
+                let y = b * band_rows + r;
+                sum_row(row, above, &pixels[y * w..(y + 1) * w]);
+                above = Some(row);
+            }
+        };
+        if band_rows == h {
+            sum_band(0, body);
+            return;
+        }
+        body.par_chunks_mut(band_rows * stride).enumerate().for_each(|(b, band)| sum_band(b, band));
+        // The carry into band b: the sum of the local last rows of bands 0..b.
+        let band_count = h.div_ceil(band_rows);
+        let mut carries = vec![0u32; band_count * stride];
+        for b in 1..band_count {
+            let last = (b * band_rows - 1) * stride;
+            let (done, next) = carries.split_at_mut(b * stride);
+            let (prev, local) = (&done[(b - 1) * stride..], &body[last..last + stride]);
+            for ((c, &p), &l) in next[..stride].iter_mut().zip(prev).zip(local) {
+                *c = p.wrapping_add(l);
             }
         }
+        body[band_rows * stride..].par_chunks_mut(stride).enumerate().for_each(|(r, row)| {
+            let carry = &carries[(1 + r / band_rows) * stride..][..stride];
+            for (v, &c) in row.iter_mut().zip(carry) {
+                *v = v.wrapping_add(c);
+            }
+        });
     }
 
     /// Image width in pixels.
@@ -243,6 +302,40 @@ mod tests {
             }
             prop_assert_eq!(table.box_sum(x0, y0, x1, y1), direct);
         }
+    }
+
+    proptest! {
+        // The banded sums against one band (the serial scan, checked against direct sums
+        // above): exact integers, so the tables must be equal. The images reach 8-bit sums
+        // past 2^32 only in the wrapping sense, which the tables share.
+        #[test]
+        fn banded_table_equals_the_serial_one(
+            w in 0u32..40, h in 0u32..300, bands in 1usize..7, seed in any::<u64>(),
+        ) {
+            let mut rng = crate::surf::xorshift(seed | 1);
+            let img = GrayImage::from_fn(w, h, |_, _| image::Luma([(rng() & 0xff) as u8]));
+            let mut serial = IntegralImage::new();
+            serial.compute_bands(&img, 1);
+            // Reused from a larger table, as across frames.
+            let mut banded = IntegralImage::from_gray(&GrayImage::new(45, 310));
+            banded.compute_bands(&img, bands);
+            prop_assert_eq!((banded.width, banded.height), (serial.width, serial.height));
+            prop_assert_eq!(&banded.data[..], &serial.data[..]);
+        }
+    }
+
+    #[test]
+    fn compute_splits_into_bands_on_several_workers_with_the_same_table() {
+        let mut rng = crate::surf::xorshift(7);
+        let img = GrayImage::from_fn(97, 200, |_, _| image::Luma([(rng() & 0xff) as u8]));
+        let tables = [1, 3].map(|threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| IntegralImage::from_gray(&img)).data
+        });
+        assert_eq!(tables[0], tables[1]);
+        // The corner entry is the sum of every pixel.
+        let total: u32 = img.as_raw().iter().map(|&p| u32::from(p)).sum();
+        assert_eq!(tables[1].last().copied(), Some(total));
     }
 
     proptest! {
