@@ -1,6 +1,9 @@
 //! Times SURF detect / describe on one image: `cargo run --release --example time_surf --
 //! IMAGE [ITERATIONS [rounded]]`; run under `perf stat -e task-clock` (or compare with `time`) to see
-//! CPU time per frame on a loaded machine. Threads: `RAYON_NUM_THREADS`.
+//! CPU time per frame on a loaded machine. Threads: `RAYON_NUM_THREADS`. How the loop meets
+//! the pool: `TIME_SURF_ENTER=run` (the default) enters it once for all frames, `frame` once
+//! per frame (as the criterion bench's iterations), `call` not at all (each `Surf` call enters
+//! the global pool by itself).
 
 use std::path::PathBuf;
 use std::time::Instant;
