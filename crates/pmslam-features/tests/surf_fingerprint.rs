@@ -1,7 +1,9 @@
 //! Bit fingerprint of SURF's output (keypoints and descriptors) on the peers' images under
 //! several parameter sets: speed work must leave every bit unchanged. Ignored by default
 //! (needs `../shared/peers/vision/images`); run with
-//! `cargo test --release -p pmslam-features --test surf_fingerprint -- --ignored --nocapture`.
+//! `cargo test --release -p pmslam-features --test surf_fingerprint -- --ignored --nocapture`,
+//! also with `PMSLAM_SURF_NO_AVX512=1` (AVX2 kernels only) and `PMSLAM_SURF_PORTABLE=1` (no
+//! kernels): every path must give the same bits (`.ci/run` runs all three).
 // Test code: a panic (unwrap) is how a failure is reported.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 

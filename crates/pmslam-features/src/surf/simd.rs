@@ -8,7 +8,8 @@
 //! each, which selects the same maxima for finite values, and the layers are finite (see
 //! [`hmax_row`]). The portable code stays the default on CPUs without
 //! AVX2 and when the environment variable `PMSLAM_SURF_PORTABLE` is set (to check the two
-//! paths against each other, e.g. with the fingerprint test).
+//! paths against each other, e.g. with the fingerprint test); `PMSLAM_SURF_NO_AVX512` keeps
+//! the AVX2 kernels but not the AVX-512F ones, the path of a CPU with AVX2 only.
 // The intrinsics need `unsafe` (target features, raw-pointer reads); each use states why
 // it is sound.
 #![allow(unsafe_code)]
@@ -408,6 +409,9 @@ fn at_node_pd(
     // from entry `stride` on, and node indices clamped to `0..=width - 1` and
     // `0..=height - 1` (`axis_pd`), so `k + stride + 1 <= (height + 1) * stride - 1 <
     // data.len()`: every 8-byte element (entries k, k + 1 of either) lies inside the table.
+    // Gathers here, not the scalar loads of `at_node_pd8`: with four lanes the scalar loads
+    // and their inserts were slower on Zen 4 (`PMSLAM_SURF_NO_AVX512=1`, one thread: 8.8-9.0
+    // against 9.2-9.6 ms a frame).
     let (top, bottom) = unsafe {
         (_mm256_i64gather_epi64::<4>(ptrs[0], k), _mm256_i64gather_epi64::<4>(ptrs[1], k))
     };
@@ -910,13 +914,18 @@ fn split_blocks_avx2(out: &mut [u32], src: &[u32], phase: usize, step: usize, bl
     }
 }
 
-/// `true` when the AVX-512F kernels may run (detected once, as [`avx2`]).
+/// `true` when the AVX-512F kernels may run (detected once, as [`avx2`];
+/// `PMSLAM_SURF_NO_AVX512` disables them).
 #[cfg(target_arch = "x86_64")]
 #[inline]
 pub(crate) fn avx512() -> bool {
     use std::sync::OnceLock;
     static USE: OnceLock<bool> = OnceLock::new();
-    *USE.get_or_init(|| avx2() && is_x86_feature_detected!("avx512f"))
+    *USE.get_or_init(|| {
+        avx2()
+            && std::env::var_os("PMSLAM_SURF_NO_AVX512").is_none()
+            && is_x86_feature_detected!("avx512f")
+    })
 }
 
 /// [`det_lanes`] on eight points with AVX-512F; `None` without it (or for a table too large
