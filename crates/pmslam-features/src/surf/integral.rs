@@ -62,7 +62,7 @@ impl IntegralImage {
     }
 
     /// Recomputes the table for `image`, reusing the allocation. On a pool of several workers
-    /// the rows are split into bands, one per worker (see [`IntegralImage::compute_bands`]).
+    /// the rows are split into bands, one per worker (`compute_bands`, below).
     pub fn compute(&mut self, image: &GrayImage) {
         let bands = rayon::current_num_threads().min(image.height() as usize / MIN_BAND_ROWS);
         self.compute_bands(image, bands.max(1));

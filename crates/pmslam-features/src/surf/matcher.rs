@@ -99,7 +99,7 @@ impl Matcher {
     /// pass the configured tests, ordered by query index.
     ///
     /// One pass over the pairs, without a distance matrix: the queries go in fixed blocks of
-    /// [`QUERIES_PER_TASK`] on rayon's pool, each keeping its rows' best and second-best and,
+    /// `QUERIES_PER_TASK` on rayon's pool, each keeping its rows' best and second-best and,
     /// for the mutual check, its own best query per train descriptor, merged in block order.
     /// With the Laplacian check each query only visits the train descriptors of its sign (an
     /// excluded pair never changed a best). Ties go to the lowest index as in a plain scan,

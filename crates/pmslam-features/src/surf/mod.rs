@@ -1,9 +1,17 @@
 //! SURF (Bay, Ess, Tuytelaars, Van Gool, "Speeded-Up Robust Features", CVIU 110(3), 2008):
 //! the Fast-Hessian detector, orientation, the 64-D descriptor, brute-force matching, and
-//! [`SurfStage`], the SURF [`FeatureStage`](crate::FeatureStage).
+//! [`SurfStage`], the SURF [`FeatureStage`].
 //!
 //! Start from [`Surf`] (detector + descriptor sharing one integral image) or [`SurfStage`]
-//! (that plus a [`DescriptorTracker`](crate::track::DescriptorTracker)).
+//! (that plus a [`DescriptorTracker`]).
+//!
+//! Threads: each call runs on the current rayon pool, the global one unless it is made
+//! inside [`rayon::ThreadPool::install`] (install a one-thread pool to run single-threaded);
+//! a call from outside any pool enters it once. The output is the same bit for bit on any
+//! number of threads. CPU kernels: AVX2 (and AVX-512F for the refinement) are chosen at run
+//! time, with the same bits as the portable code; the environment variables
+//! `PMSLAM_SURF_PORTABLE` (portable code only) and `PMSLAM_SURF_NO_AVX512` (AVX2 only) force
+//! the others.
 
 mod descriptor;
 mod hessian;
