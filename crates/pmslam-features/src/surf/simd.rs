@@ -291,7 +291,6 @@ fn det_lanes_avx2(
     let top = data.as_ptr().cast::<i64>();
     let bottom = data[stride..].as_ptr().cast::<i64>();
     let set = _mm256_set1_pd;
-    let zero = _mm256_setzero_pd();
     let one = set(1.0);
     let loadu = |v: &[f64; 4]| {
         // SAFETY: `v` holds four f64 (unaligned load).
@@ -316,14 +315,13 @@ fn det_lanes_avx2(
         half,
     ];
     let stride_v = _mm256_set1_epi64x(stride as i64);
-    let mut xs = [(_mm256_setzero_si256(), zero); 10];
-    let mut ys = xs;
-    for ((xn, yn), &o) in xs.iter_mut().zip(ys.iter_mut()).zip(&offsets) {
-        *xn = axis_pd(_mm256_add_pd(x, o), width);
-        let (j, f) = axis_pd(_mm256_add_pd(y, o), height);
+    // Built in place, as in `det_lanes8_avx512`.
+    let xs: [_; 10] = std::array::from_fn(|k| axis_pd(_mm256_add_pd(x, offsets[k]), width));
+    let ys: [_; 10] = std::array::from_fn(|k| {
+        let (j, f) = axis_pd(_mm256_add_pd(y, offsets[k]), height);
         // Row nodes as table offsets (index * stride, exact in 64 bits).
-        *yn = (_mm256_mul_epu32(j, stride_v), f);
-    }
+        (_mm256_mul_epu32(j, stride_v), f)
+    });
     let ptrs = [top, bottom];
     let at = |x: (__m256i, __m256d), y: (__m256i, __m256d)| at_node_pd(ptrs, x, y);
     // `IntegralImage::box_at_nodes` between nodes (x0, y0) and (x1, y1).
@@ -1053,7 +1051,6 @@ fn det_lanes8_avx512(
     let top = data.as_ptr().cast::<i64>();
     let bottom = data[stride..].as_ptr().cast::<i64>();
     let set = _mm512_set1_pd;
-    let zero = _mm512_setzero_pd();
     let one = set(1.0);
     let loadu = |v: &[f64; 8]| {
         // SAFETY: `v` holds eight f64 (unaligned load).
@@ -1079,14 +1076,13 @@ fn det_lanes8_avx512(
         half,
     ];
     let stride_v = _mm512_set1_epi64(stride as i64);
-    let mut xs = [(_mm512_setzero_si512(), zero); 10];
-    let mut ys = xs;
-    for ((xn, yn), &o) in xs.iter_mut().zip(ys.iter_mut()).zip(&offsets) {
-        *xn = axis_pd8(_mm512_add_pd(x, o), width);
-        let (j, f) = axis_pd8(_mm512_add_pd(y, o), height);
+    // Built in place (a zeroed array overwritten cost a 2.5 KB memset per call).
+    let xs: [_; 10] = std::array::from_fn(|k| axis_pd8(_mm512_add_pd(x, offsets[k]), width));
+    let ys: [_; 10] = std::array::from_fn(|k| {
+        let (j, f) = axis_pd8(_mm512_add_pd(y, offsets[k]), height);
         // Row nodes as table offsets (index * stride, exact in 64 bits).
-        *yn = (_mm512_mul_epu32(j, stride_v), f);
-    }
+        (_mm512_mul_epu32(j, stride_v), f)
+    });
     let ptrs = [top, bottom];
     let at = |x: (__m512i, __m512d), y: (__m512i, __m512d)| at_node_pd8(ptrs, x, y);
     // `IntegralImage::box_at_nodes` between nodes (x0, y0) and (x1, y1).
