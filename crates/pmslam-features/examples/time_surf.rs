@@ -28,9 +28,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut n = 0;
     // By default the loop runs inside the pool: the parallel loops then start on a worker
     // instead of paying a cross-thread wake-up each. `TIME_SURF_ENTER=frame` enters the pool
-    // once per frame instead, as the criterion bench does per iteration.
-    let enter = std::env::var("TIME_SURF_ENTER").unwrap_or_default();
-    let per_frame = enter == "frame";
+    // once per frame instead, as the criterion bench does per iteration; `call` leaves each
+    // `Surf` call to enter the global pool (sized by `RAYON_NUM_THREADS` too) by itself.
+    let enter = std::env::var("TIME_SURF_ENTER").unwrap_or_else(|_| "run".into());
+    let entered = match enter.as_str() {
+        "run" => "once per run",
+        "frame" => "once per frame",
+        "call" => "by each call",
+        other => {
+            return Err(format!("TIME_SURF_ENTER must be run, frame or call, not {other:?}").into());
+        }
+    };
     let pool = rayon::ThreadPoolBuilder::new().build()?;
     let mut frame = || {
         let t0 = Instant::now();
@@ -49,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             frame();
             wall_ms.push(t.elapsed().as_secs_f64() * 1e3);
         }
-    } else if per_frame {
+    } else if enter == "frame" {
         for _ in 0..iterations {
             let t = Instant::now();
             pool.install(&mut frame);
@@ -73,9 +81,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (wall, wall_min) = median(&mut wall_ms);
     println!(
         "{n} points; detect {d:.2} ms (min {dmin:.2}), describe {e:.2} ms (min {emin:.2}), \
-         frame median {wall:.2} ms (min {wall_min:.2}), {} threads, pool entered once per {}",
-        pool.current_num_threads(),
-        if per_frame { "frame" } else { "run" }
+         frame median {wall:.2} ms (min {wall_min:.2}), {} threads, pool entered {entered}",
+        pool.current_num_threads()
     );
     Ok(())
 }

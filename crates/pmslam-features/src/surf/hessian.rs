@@ -249,11 +249,16 @@ impl FastHessian {
                 .for_each(|chunk| refine_batch(integral, chunk, scale, position));
             return points;
         }
+        // The portable steps, point by point (tasks of at most 32 points, as the batches).
+        let task = super::task_len(BATCH * 4);
         if self.params.refine_scale {
-            points.par_iter_mut().for_each(|p| p.scale = refined_scale(integral, p));
+            points
+                .par_iter_mut()
+                .with_max_len(task)
+                .for_each(|p| p.scale = refined_scale(integral, p));
         }
         if self.params.refine_position {
-            points.par_iter_mut().for_each(|p| {
+            points.par_iter_mut().with_max_len(task).for_each(|p| {
                 refine_position(integral, p);
                 if self.params.refine_scale {
                     // Once more at the refined position.
@@ -430,8 +435,10 @@ fn maxima_by_rows(
     (lo_y, hi_y): (usize, usize),
     threshold: f32,
 ) -> Vec<Keypoint> {
-    (lo_y..=hi_y)
+    // A half-open range: rayon's inclusive ranges are not indexed, so they take no task bound.
+    (lo_y..hi_y + 1)
         .into_par_iter()
+        .with_max_len(super::task_len(4))
         .flat_map_iter(|j| {
             let mut row_points = Vec::new();
             let mut maxima = Vec::new();

@@ -15,11 +15,19 @@ pub struct IntegralImage {
     width: usize,
     height: usize,
     data: Vec<u32>,
+    /// The banded sum's carry rows (see [`IntegralImage::compute_bands`]), kept across frames.
+    carries: Vec<u32>,
 }
 
 /// Fewest rows per band of a parallel [`IntegralImage::compute`]: below it the bands' carry
 /// pass costs more than the split saves.
 const MIN_BAND_ROWS: usize = 64;
+
+/// How many row bands [`IntegralImage::compute`] sums a table of `height` rows in on a pool
+/// of `threads` workers: one per worker, each at least [`MIN_BAND_ROWS`] rows, at least one.
+fn band_count(threads: usize, height: usize) -> usize {
+    threads.min(height / MIN_BAND_ROWS).max(1)
+}
 
 /// One table row (`stride` entries, the first 0) from the pixel row `src` and the table row
 /// `above` (`None`: a zero row, the top of a band).
@@ -62,10 +70,13 @@ impl IntegralImage {
     }
 
     /// Recomputes the table for `image`, reusing the allocation. On a pool of several workers
-    /// the rows are split into bands, one per worker (`compute_bands`, below).
+    /// the rows are split into bands, one per worker (`compute_bands`, below); a call from
+    /// outside any pool enters the current one once.
     pub fn compute(&mut self, image: &GrayImage) {
-        let bands = rayon::current_num_threads().min(image.height() as usize / MIN_BAND_ROWS);
-        self.compute_bands(image, bands.max(1));
+        super::on_pool(|| {
+            let bands = band_count(rayon::current_num_threads(), image.height() as usize);
+            self.compute_bands(image, bands);
+        });
     }
 
     /// [`IntegralImage::compute`] with the rows split into `bands` bands (at least one), the
@@ -87,7 +98,8 @@ impl IntegralImage {
         }
         let pixels = image.as_raw();
         let band_rows = h.div_ceil(bands.clamp(1, h));
-        let body = &mut self.data[stride..];
+        let Self { data, carries, .. } = self;
+        let body = &mut data[stride..];
         let sum_band = |b: usize, band: &mut [u32]| {
             let mut above: Option<&[u32]> = None;
             for (r, row) in band.chunks_exact_mut(stride).enumerate() {
@@ -103,7 +115,9 @@ impl IntegralImage {
         body.par_chunks_mut(band_rows * stride).enumerate().for_each(|(b, band)| sum_band(b, band));
         // The carry into band b: the sum of the local last rows of bands 0..b.
         let band_count = h.div_ceil(band_rows);
-        let mut carries = vec![0u32; band_count * stride];
+        // Band 0's carry is the zero row; every other carry row is written below.
+        carries.resize(band_count * stride, 0);
+        carries[..stride].fill(0);
         for b in 1..band_count {
             let last = (b * band_rows - 1) * stride;
             let (done, next) = carries.split_at_mut(b * stride);
@@ -112,6 +126,7 @@ impl IntegralImage {
                 *c = p.wrapping_add(l);
             }
         }
+        let carries = &*carries;
         body[band_rows * stride..].par_chunks_mut(stride).enumerate().for_each(|(r, row)| {
             let carry = &carries[(1 + r / band_rows) * stride..][..stride];
             for (v, &c) in row.iter_mut().zip(carry) {
@@ -306,8 +321,9 @@ mod tests {
 
     proptest! {
         // The banded sums against one band (the serial scan, checked against direct sums
-        // above): exact integers, so the tables must be equal. The images reach 8-bit sums
-        // past 2^32 only in the wrapping sense, which the tables share.
+        // above): integers, so the tables must be equal. (These images' sums stay below
+        // 2^32; past it, wrapping additions are still associative, and
+        // `box_sums_stay_exact_past_u32_overflow_of_the_table` covers the wrapping itself.)
         #[test]
         fn banded_table_equals_the_serial_one(
             w in 0u32..40, h in 0u32..300, bands in 1usize..7, seed in any::<u64>(),
@@ -316,8 +332,12 @@ mod tests {
             let img = GrayImage::from_fn(w, h, |_, _| image::Luma([(rng() & 0xff) as u8]));
             let mut serial = IntegralImage::new();
             serial.compute_bands(&img, 1);
-            // Reused from a larger table, as across frames.
-            let mut banded = IntegralImage::from_gray(&GrayImage::new(45, 310));
+            // Reused, as across frames: after a larger table (stale entries) and a narrow
+            // tall one (stale carry rows, packed at a smaller stride).
+            let old = |w, h| GrayImage::from_fn(w, h, |x, y| image::Luma([(x * 7 + y * 3) as u8]));
+            let mut banded = IntegralImage::new();
+            banded.compute_bands(&old(45, 310), 5);
+            banded.compute_bands(&old(3, 640), 10);
             banded.compute_bands(&img, bands);
             prop_assert_eq!((banded.width, banded.height), (serial.width, serial.height));
             prop_assert_eq!(&banded.data[..], &serial.data[..]);
@@ -325,7 +345,18 @@ mod tests {
     }
 
     #[test]
-    fn compute_splits_into_bands_on_several_workers_with_the_same_table() {
+    fn bands_are_one_per_worker_and_at_least_64_rows() {
+        assert_eq!(band_count(1, 512), 1);
+        assert_eq!(band_count(2, 512), 2);
+        assert_eq!(band_count(3, 200), 3);
+        assert_eq!(band_count(4, 200), 3);
+        assert_eq!(band_count(2, 127), 1);
+        assert_eq!(band_count(2, 128), 2);
+        assert_eq!(band_count(2, 0), 1);
+    }
+
+    #[test]
+    fn compute_on_several_workers_gives_the_one_worker_table() {
         let mut rng = crate::surf::xorshift(7);
         let img = GrayImage::from_fn(97, 200, |_, _| image::Luma([(rng() & 0xff) as u8]));
         let tables = [1, 3].map(|threads| {
