@@ -481,11 +481,14 @@ fn maxima_in_bands(
         .flat_map_iter(|b| {
             let j0 = lo_y + b * BAND;
             let j1 = (j0 + BAND - 1).min(hi_y);
-            // Slot (layer l, row r) at (3 l + r % 3) * width.
+            // Slot (layer l, row r): the entries `slot(l, r)` of `h`.
             let mut h = vec![0.0f32; 4 * 3 * width];
-            let fill = |h: &mut [f32], l: usize, r: usize| {
+            let slot = |l: usize, r: usize| {
                 let at = (3 * l + r % 3) * width;
-                super::simd::hmax_row(row(l, r), views[l].ratio, lo, hi_x, &mut h[at..at + width]);
+                at..at + width
+            };
+            let fill = |h: &mut [f32], l: usize, r: usize| {
+                super::simd::hmax_row(row(l, r), views[l].ratio, lo, hi_x, &mut h[slot(l, r)]);
             };
             for l in 0..4 {
                 fill(&mut h, l, j0 - 1);
@@ -498,19 +501,16 @@ fn maxima_in_bands(
                     fill(&mut h, l, j + 1);
                 }
                 for m in 1..=2 {
-                    let slot = |l: usize, r: usize| {
-                        let at = (3 * l + r % 3) * width;
-                        &h[at..at + width]
-                    };
+                    let at = |l: usize, r: usize| &h[slot(l, r)];
                     let around = [
-                        slot(m - 1, j - 1),
-                        slot(m - 1, j),
-                        slot(m - 1, j + 1),
-                        slot(m, j - 1),
-                        slot(m, j + 1),
-                        slot(m + 1, j - 1),
-                        slot(m + 1, j),
-                        slot(m + 1, j + 1),
+                        at(m - 1, j - 1),
+                        at(m - 1, j),
+                        at(m - 1, j + 1),
+                        at(m, j - 1),
+                        at(m, j + 1),
+                        at(m + 1, j - 1),
+                        at(m + 1, j),
+                        at(m + 1, j + 1),
                     ];
                     maxima.clear();
                     super::simd::row_maxima_hmax(
@@ -530,8 +530,7 @@ fn maxima_in_bands(
 }
 
 /// Rows `j - 1, j, j + 1` of layers `m - 1, m, m + 1` (one row of the portable suppression,
-/// [`maxima_by_rows`]): the
-/// row offsets hoisted out of the scan along `i`.
+/// [`maxima_by_rows`]): the row offsets hoisted out of the scan along `i`.
 struct Neighbourhood<'a> {
     /// `[layer below, own layer, layer above][row]`, each starting at column 0.
     rows: [[&'a [f32]; 3]; 3],

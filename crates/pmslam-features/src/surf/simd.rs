@@ -527,10 +527,26 @@ fn load_q(r: &[f32], at: usize, q: usize) -> std::arch::x86_64::__m256 {
         let s = &r[2 * at..2 * at + 16];
         // SAFETY: `s` holds sixteen f32 (two unaligned loads).
         let (a, b) = unsafe { (_mm256_loadu_ps(s.as_ptr()), _mm256_loadu_ps(s[8..].as_ptr())) };
-        // Even entries per 128-bit half, then the halves in order.
-        let even = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
-        _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(even)))
+        deinterleave(a, b).0
     }
+}
+
+/// The even and the odd entries of the sixteen in `a` then `b`, each eight in order: per
+/// 128-bit half by one shuffle, then the halves put in order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn deinterleave(
+    a: std::arch::x86_64::__m256,
+    b: std::arch::x86_64::__m256,
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    let order =
+        |v: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)));
+    (
+        order(_mm256_shuffle_ps::<0b10_00_10_00>(a, b)),
+        order(_mm256_shuffle_ps::<0b11_01_11_01>(a, b)),
+    )
 }
 
 /// One row of horizontal 3-maxima of a layer seen on its octave's grid: `out[i] =
@@ -856,14 +872,8 @@ fn split_blocks_avx2(out: &mut [u32], src: &[u32], phase: usize, step: usize, bl
     use std::arch::x86_64::*;
     // (even entries, odd entries) of the sixteen in `a`, `b`, each in order.
     let split = |a: __m256i, b: __m256i| -> (__m256i, __m256i) {
-        let (a, b) = (_mm256_castsi256_ps(a), _mm256_castsi256_ps(b));
-        let order = |v: __m256| {
-            _mm256_castpd_si256(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)))
-        };
-        (
-            order(_mm256_shuffle_ps::<0b10_00_10_00>(a, b)),
-            order(_mm256_shuffle_ps::<0b11_01_11_01>(a, b)),
-        )
+        let (e, o) = deinterleave(_mm256_castsi256_ps(a), _mm256_castsi256_ps(b));
+        (_mm256_castps_si256(e), _mm256_castps_si256(o))
     };
     for b in 0..blocks {
         let block = &src[8 * step * b..8 * step * (b + 1)];
