@@ -2,7 +2,9 @@
 //! reads from files, on the stable toolchain.
 //!
 //! Targets: `config` (a run configuration, `Config::from_toml_str`), `fis` (a fuzzy engine's
-//! TOML, `Engine::from_toml_str`), `manifest` (`dataset.toml`), `tum` (a TUM trajectory),
+//! TOML, `Engine::from_toml_str`), `fll`, `matlab` and `fcl` (a fuzzy engine in fuzzylite's
+//! FLL, MATLAB's FIS or IEC 61131-7 FCL, read and built into an `Engine`, which analyses its
+//! coverage), `manifest` (`dataset.toml`), `tum` (a TUM trajectory),
 //! `recipe` (a scene recipe) and `frame` (an image file, `decode_frame`). Each starts from
 //! real files (the configurations, the fixture's recipe, a rendered dataset's manifest,
 //! trajectory and frames) and mutates them: bytes flipped, set, inserted, deleted, repeated or
@@ -29,7 +31,8 @@ use rand_pcg::Pcg64;
 pub const HANG_SECONDS: u64 = 10;
 
 /// The fuzz targets.
-pub const TARGETS: [&str; 6] = ["config", "fis", "manifest", "tum", "recipe", "frame"];
+pub const TARGETS: [&str; 9] =
+    ["config", "fis", "fll", "matlab", "fcl", "manifest", "tum", "recipe", "frame"];
 
 /// Runs one input through a target; `Ok(())` whatever the parser answered.
 pub fn run_case(target: &str, bytes: &[u8]) -> Result<()> {
@@ -37,6 +40,11 @@ pub fn run_case(target: &str, bytes: &[u8]) -> Result<()> {
     match target {
         "config" => drop(pmslam::config::Config::from_toml_str(&text(), "fuzz.toml")),
         "fis" => drop(pmslam::fuzzy::Engine::from_toml_str(&text())),
+        "fll" | "matlab" | "fcl" => {
+            if let Ok(def) = pmslam::fuzzy::EngineDef::parse(&text(), engine_format(target)) {
+                drop(pmslam::fuzzy::Engine::new(def));
+            }
+        }
         "manifest" => drop(pmslam::dataset::toml_file::from_str::<pmslam::dataset::Manifest>(
             &text(),
             "dataset.toml",
@@ -59,7 +67,30 @@ pub fn seeds(target: &str) -> Result<Vec<Vec<u8>>> {
             read("configs/photographs.toml")?,
             read("fixtures/circle/config.toml")?,
         ],
-        "fis" => vec![read("crates/fuzzy-mamdani/examples/paper.toml")?],
+        "fis" => vec![
+            read("crates/fuzzy-mamdani/examples/paper.toml")?,
+            read("crates/fuzzy-mamdani/tests/data/everything.toml")?,
+        ],
+        "fll" | "matlab" | "fcl" => {
+            // The repository's own engines written in the format (the ones it can hold).
+            let format = engine_format(target);
+            let mut out = Vec::new();
+            for p in [
+                "crates/fuzzy-mamdani/examples/paper.toml",
+                "crates/fuzzy-mamdani/tests/data/everything.toml",
+            ] {
+                let text = String::from_utf8(read(p)?)?;
+                let def = pmslam::fuzzy::EngineDef::from_toml_str(&text)
+                    .map_err(|e| anyhow::anyhow!("{p}: {e}"))?;
+                if let Ok(written) = def.to_format(format) {
+                    out.push(written.into_bytes());
+                }
+            }
+            if out.is_empty() {
+                bail!("no seed engine can be written as {target}");
+            }
+            out
+        }
         "recipe" => vec![
             read("fixtures/circle/recipe.toml")?,
             pmslam::sim::recipe::EXAMPLE_TINY.as_bytes().to_vec(),
@@ -86,6 +117,15 @@ pub fn seeds(target: &str) -> Result<Vec<Vec<u8>>> {
         }
         other => bail!("unknown fuzz target `{other}` (known: {})", TARGETS.join(", ")),
     })
+}
+
+/// The engine format a fuzzy target reads.
+fn engine_format(target: &str) -> pmslam::fuzzy::Format {
+    match target {
+        "fll" => pmslam::fuzzy::Format::Fll,
+        "fcl" => pmslam::fuzzy::Format::Fcl,
+        _ => pmslam::fuzzy::Format::Fis,
+    }
 }
 
 /// The tiny example dataset, rendered once into the target directory.

@@ -60,6 +60,13 @@ pub enum ReconfError {
         /// Outputs of the engine.
         outputs: usize,
     },
+    /// The engine can give a non-finite confidence for some input (a `no_rule` of NaN where
+    /// the rules do not cover every input, a disabled output, or terms whose values are not
+    /// bounded): NaN is never below a threshold, so the switch could never trigger.
+    #[error(
+        "fis: the engine can give a NaN or infinite confidence for some input (an output without a rule for part of the input space and no_rule = \"nan\", a disabled output, or unbounded terms); cover the inputs or set no_rule to a value"
+    )]
+    CanOutputNan,
     /// The fuzzy engine refused the frame's inputs (e.g. a NaN time or error).
     #[error("frame {frame}: {source}")]
     Fuzzy {
@@ -183,12 +190,7 @@ impl Reconfigurator {
                 return Err(ReconfError::DuplicateConfiguration(n.clone()));
             }
         }
-        if engine.num_inputs() != 2 || engine.num_outputs() < 1 {
-            return Err(ReconfError::EngineShape {
-                inputs: engine.num_inputs(),
-                outputs: engine.num_outputs(),
-            });
-        }
+        Self::check_engine(&engine)?;
         let out = &engine.definition().outputs[0];
         let range = [out.min, out.max];
         policy.validate(range)?;
@@ -202,6 +204,24 @@ impl Reconfigurator {
             dwell: 0,
             history: Vec::new(),
         })
+    }
+
+    /// Whether `engine` can drive a reconfigurator: two inputs (time, error), at least one
+    /// output, and a confidence that is finite for every input.
+    ///
+    /// # Errors
+    /// [`ReconfError::EngineShape`] or [`ReconfError::CanOutputNan`].
+    pub fn check_engine(engine: &Engine) -> Result<(), ReconfError> {
+        if engine.num_inputs() != 2 || engine.num_outputs() < 1 {
+            return Err(ReconfError::EngineShape {
+                inputs: engine.num_inputs(),
+                outputs: engine.num_outputs(),
+            });
+        }
+        if engine.can_output_nan() {
+            return Err(ReconfError::CanOutputNan);
+        }
+        Ok(())
     }
 
     /// Index of the configuration in use for the next frame.
@@ -333,6 +353,18 @@ mod tests {
             Reconfigurator::new(engine(), Policy::default(), vec!["a".into(), "a".into()]),
             Err(ReconfError::DuplicateConfiguration(_))
         ));
+        // One rule of the paper's two leaves part of the inputs with no rule firing; with
+        // `no_rule = nan` that part gives a NaN confidence, which no threshold catches.
+        let mut def = EngineDef::paper();
+        def.rules.truncate(1);
+        def.outputs[0].no_rule = fuzzy_mamdani::NoRuleFired::Nan;
+        let partial = Engine::new(def.clone()).unwrap();
+        assert!(partial.can_output_nan());
+        let e = Reconfigurator::new(partial, Policy::default(), names()).unwrap_err();
+        assert!(matches!(e, ReconfError::CanOutputNan), "{e}");
+        // The same rules with a value for "no rule fired" are accepted.
+        def.outputs[0].no_rule = fuzzy_mamdani::NoRuleFired::Default(0.0);
+        assert!(Reconfigurator::new(Engine::new(def).unwrap(), Policy::default(), names()).is_ok());
         let bad = Policy { recover_above: Some(0.4), ..Policy::default() };
         let e = Reconfigurator::new(engine(), bad, names()).unwrap_err();
         assert!(

@@ -105,8 +105,10 @@ enum Command {
     /// Run the pipeline over a dataset folder or a fixture (see docs/dataset-format.md).
     ///
     /// Writes, frame by frame, into OUT: trajectory.tum (the estimate, TUM format for evo),
-    /// frames.csv (one row per frame), events.csv (the reconfigurations) and, at the end,
-    /// summary.json. A run stopped half-way leaves valid files for the frames done. The
+    /// frames.csv (one row per frame), events.csv (the reconfigurations) and summary.json,
+    /// whose status is "running" until the run ends "ok", "interrupted" (SIGINT or SIGTERM:
+    /// the current frame is finished and every file flushed) or "failed" (with the error). A
+    /// run stopped half-way leaves valid files for the frames done. The
     /// configuration is the defaults (configs/default.toml), then each --config file, then
     /// the scene folder's config.toml if it has one; the camera is the dataset's.
     #[command(after_long_help = RUN_EXAMPLES)]
@@ -118,7 +120,7 @@ enum Command {
         /// a fixture folder (recipe.toml, optional config.toml).
         #[arg(long, value_name = "DIR")]
         dataset: PathBuf,
-        /// Output folder (created if needed; existing files are overwritten).
+        /// Output folder (created if needed; a previous run's outputs there need --force).
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Where fixtures are rendered (default: $CARGO_TARGET_DIR, else ./target).

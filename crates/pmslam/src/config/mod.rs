@@ -33,6 +33,7 @@ use crate::ekf::EkfConfig;
 use crate::error::Error;
 pub use crate::features::FeatureKind;
 use crate::fuzzy::{Engine, EngineDef};
+use crate::reconf::Reconfigurator;
 pub use features::FeaturesConfig;
 pub use sections::{ErrorSource, MetricsConfig, ReconfConfig, TimeSource};
 use values::KeyError;
@@ -52,7 +53,7 @@ pub struct CameraAssertion {
 
 /// A whole, validated configuration. [`Config::default`] is `configs/default.toml`: the
 /// paper's setup.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Config {
     /// The camera the configuration expects, when it sets `[camera]` (the dataset's camera is
     /// the one used; see the module docs).
@@ -70,19 +71,6 @@ pub struct Config {
     pub reconf: ReconfConfig,
     /// The sources of the FIS inputs (`[metrics]`).
     pub metrics: MetricsConfig,
-}
-
-impl PartialEq for Config {
-    /// Equal when every section is (engines by their definitions).
-    fn eq(&self, other: &Self) -> bool {
-        self.camera == other.camera
-            && self.measurement == other.measurement
-            && self.features == other.features
-            && self.ekf == other.ekf
-            && self.fis.definition() == other.fis.definition()
-            && self.reconf == other.reconf
-            && self.metrics == other.metrics
-    }
 }
 
 /// Pixel noise of the paper's setup, px, and the height noise of features off the plane, m
@@ -154,16 +142,7 @@ impl ConfigFile {
                     .map_err(|e| KeyError::from_message(e.in_section("fis")))?;
                 let engine =
                     Engine::new(def).map_err(|e| KeyError::from_message(e.in_section("fis")))?;
-                if engine.num_inputs() != 2 || engine.num_outputs() < 1 {
-                    return Err(KeyError::new(
-                        "fis",
-                        format!(
-                            "the reconfigurator needs 2 inputs (time, error) and an output, found {} inputs and {} outputs",
-                            engine.num_inputs(),
-                            engine.num_outputs()
-                        ),
-                    ));
-                }
+                Reconfigurator::check_engine(&engine).map_err(KeyError::from_message)?;
                 engine
             }
         };

@@ -254,6 +254,25 @@ fn fis_errors_name_the_key_path_inside_the_section() {
 }
 
 #[test]
+fn fis_that_can_leave_the_confidence_undefined_is_refused_at_load() {
+    let r2 = "    \"if time is high or error is high then performance is bad\",   # R2\n";
+    assert!(DEFAULT_TOML.contains(r2));
+    let one_rule = DEFAULT_TOML.replacen(r2, "", 1);
+    // With `no_rule = "error"`, the uncovered inputs are found at load, not at frame 6.
+    let e = Config::from_toml_str(&one_rule, "c.toml").unwrap_err().to_string();
+    assert!(e.starts_with("c.toml:") && e.contains("fis"), "{e}");
+    assert!(e.contains("no rule") || e.contains("cover"), "{e}");
+    // With `no_rule = "nan"`, the engine loads, but a NaN confidence is never below the
+    // threshold: the reconfigurator refuses it.
+    let nan = one_rule.replacen("no_rule = \"error\"", "no_rule = \"nan\"", 1);
+    let e = Config::from_toml_str(&nan, "c.toml").unwrap_err().to_string();
+    assert!(e.starts_with("c.toml:") && e.contains(": fis: the engine can give a NaN"), "{e}");
+    // A value for "no rule fired" is accepted.
+    let value = one_rule.replacen("no_rule = \"error\"", "no_rule = \"default\"\ndefault = 0.0", 1);
+    Config::from_toml_str(&value, "c.toml").unwrap();
+}
+
+#[test]
 fn layers_override_key_by_key_and_errors_name_the_layer() {
     let c = Config::from_layers(&[
         ("[ekf]\nprune_unseen_frames = 10\n[surf]\nmax_points = 150\n", "base.toml"),
