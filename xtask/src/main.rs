@@ -34,8 +34,8 @@ commands:
         run FIXTURE's three variants with the measured time and fit the cost model
         of the modelled time to it (prints the coefficients and the fit)
   fuzz [TARGET...] [--cases N] [--seed S]
-        mutation fuzzing of the file readers (config, fis, manifest, tum, recipe,
-        frame; default all, 100000 cases each), each target in a child process so that
+        mutation fuzzing of the file readers (config, fis, fll, matlab, fcl, manifest,
+        tum, recipe, frame; default all, 100000 cases each), each target in a child process so that
         aborts and hangs count; failing inputs are saved under fixtures/fuzz/
   bless FIXTURE
         replay FIXTURE and store its trajectories and per-frame logs in

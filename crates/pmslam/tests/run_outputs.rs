@@ -198,3 +198,43 @@ fn sigint_and_sigterm_finish_the_frame_and_say_interrupted() {
         assert_summary(&out, &["\"status\": \"interrupted\"", "\"frames\": 2"]);
     }
 }
+
+/// evo's `evo_ape`, where the peers' venv is installed (`bash ../shared/peers/setup.sh`;
+/// `$PEERS_VENV`, default `~/.cache/pmslam-peers/venv`).
+fn evo_ape() -> Option<PathBuf> {
+    let venv = std::env::var_os("PEERS_VENV").map(PathBuf::from).or_else(|| {
+        Some(PathBuf::from(std::env::var_os("HOME")?).join(".cache/pmslam-peers/venv"))
+    })?;
+    Some(venv.join("bin/evo_ape")).filter(|p| p.exists())
+}
+
+#[test]
+fn evo_reads_the_trajectory_of_an_interrupted_run() {
+    let Some(evo) = evo_ape() else {
+        eprintln!("skipped: no evo_ape (install the peers: bash ../shared/peers/setup.sh)");
+        return;
+    };
+    let root = root("run_evo");
+    tiny_dataset(&root.join("data"), 8);
+    let out = root.join("out");
+    let o = interrupted_cli_run(&root.join("data"), &out, 5, "INT");
+    assert_eq!(o.status.code(), Some(130), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_complete_rows(&out, 5);
+    let ape = std::process::Command::new(evo)
+        .args(["tum", "--align", "--no_warnings", "--verbose"])
+        .arg(root.join("data/groundtruth.tum"))
+        .arg(out.join("trajectory.tum"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&ape.stdout);
+    assert!(ape.status.success(), "evo_ape: {text}{}", String::from_utf8_lossy(&ape.stderr));
+    // evo read the 5 poses written, matched each to the truth and printed a finite RMSE.
+    let rmse: f64 = text
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("rmse"))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(f64::NAN);
+    assert!(rmse.is_finite(), "{text}");
+    assert!(text.contains("Loaded 5 stamps and poses"), "{text}");
+    assert!(text.contains("Compared 5 absolute pose pairs"), "{text}");
+}
