@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use pmslam::config::{Config, FeatureKind, TimeSource};
+use pmslam::config::{Config, TimeSource};
 use pmslam::dataset::Dataset;
 use pmslam::features::surf::{KernelChoice, Kernels};
 use pmslam::pipeline::FrameRecord;
-use pmslam::replay::{self, VARIANTS, Variant};
+use pmslam::replay::{self, PAPER_CONFIG, VARIANTS, Variant};
 use pmslam::scene::Scene;
 
 use crate::plot::{self, Chart, Series};
@@ -57,7 +57,7 @@ fn progress(prefix: &'static str, len: usize) -> ProgressBar {
 fn run_variant(
     config: &Config,
     dataset: &Dataset,
-    variant: (&'static str, &[FeatureKind]),
+    variant: (&'static str, &[&str]),
     out: &Path,
 ) -> Result<Variant> {
     let bar = progress(variant.0, dataset.len());
@@ -101,7 +101,11 @@ fn setup(args: &[String], measured: bool) -> Result<Setup> {
     let cache =
         std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
     let bar = progress("rendering", 0);
-    let configs: Vec<&Path> = args.config.iter().map(PathBuf::as_path).collect();
+    // The paper's policy first (configs/paper.toml), then the user's files; the fixture's
+    // config.toml comes last.
+    let paper = root.join(PAPER_CONFIG);
+    let configs: Vec<&Path> =
+        std::iter::once(paper.as_path()).chain(args.config.iter().map(PathBuf::as_path)).collect();
     let scene = Scene::open(&args.fixture, &configs, &cache, &|d, n| {
         bar.set_length(n as u64);
         bar.set_position(d as u64);
@@ -199,14 +203,14 @@ fn replay(args: &[String], bless: bool) -> Result<()> {
     println!("three variants in {seconds:.1} s");
     // Frames per second of each feature configuration on its own (the wall clock of detection,
     // tracking and filtering, over every frame it processed in the three runs).
-    let mut per_config: Vec<(FeatureKind, f64, usize)> = Vec::new();
+    let mut per_config: Vec<(&str, f64, usize)> = Vec::new();
     for r in variants.iter().flat_map(|v| &v.records) {
         match per_config.iter_mut().find(|(c, _, _)| *c == r.configuration) {
             Some(e) => {
                 e.1 += r.measured_time_s;
                 e.2 += 1;
             }
-            None => per_config.push((r.configuration, r.measured_time_s, 1)),
+            None => per_config.push((&r.configuration, r.measured_time_s, 1)),
         }
     }
     for (name, total, n) in &per_config {

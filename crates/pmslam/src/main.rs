@@ -132,9 +132,10 @@ enum Command {
         /// Override [metrics] error_source.
         #[arg(long, value_enum)]
         error_source: Option<ErrorArg>,
-        /// Run a single feature configuration (surf or saliency) instead of [reconf] order.
-        #[arg(long, value_name = "KIND")]
-        only: Option<FeatureKind>,
+        /// Run a single feature configuration instead of [reconf] order: surf, saliency, or
+        /// a [rung.NAME] of the configuration.
+        #[arg(long, value_name = "NAME")]
+        only: Option<String>,
         /// Replace a previous run's outputs in OUT (without it such a folder is refused).
         #[arg(long)]
         force: bool,
@@ -283,8 +284,11 @@ fn run(cli: Cli) -> Result<()> {
                     ErrorArg::Innovation => ErrorSource::Innovation,
                 };
             }
-            if let Some(kind) = only {
-                config.reconf.order = vec![kind];
+            if let Some(name) = only {
+                config.reconf.order = vec![name];
+                if let Err(pmslam::Error::Stages(message)) = config.ladder() {
+                    anyhow::bail!("--only: {message}");
+                }
             }
             config.features.kernels = kernels_from_env();
             let mut pipeline = Pipeline::from_config(&config, &data)?;
@@ -318,7 +322,7 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
             println!("frames:             {}", report.frames);
-            let names: Vec<&str> = report.configurations.iter().map(|c| c.name()).collect();
+            let names: Vec<&str> = report.configurations.iter().map(String::as_str).collect();
             println!("configurations:     {}", names.join(" -> "));
             match report.switch_frame {
                 Some(f) => println!("switched after:     frame {f}"),

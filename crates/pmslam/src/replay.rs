@@ -6,18 +6,22 @@
 
 use std::path::Path;
 
-use crate::config::{Config, FeatureKind};
+use crate::config::Config;
 use crate::dataset::{Dataset, tum};
 use crate::error::Error;
 use crate::pipeline::{FrameRecord, Pipeline};
 use crate::run::{RunOptions, RunReport, run_dataset};
 
-/// The variants of the experiment: a name and the feature configurations it may use.
-pub const VARIANTS: [(&str, &[FeatureKind]); 3] = [
-    ("reconfigurable", &[FeatureKind::Surf, FeatureKind::Saliency]),
-    ("surf_only", &[FeatureKind::Surf]),
-    ("saliency_only", &[FeatureKind::Saliency]),
+/// The variants of the experiment: a name and the ladder it runs (rung names).
+pub const VARIANTS: [(&str, &[&str]); 3] = [
+    ("reconfigurable", &["surf", "saliency"]),
+    ("surf_only", &["surf"]),
+    ("saliency_only", &["saliency"]),
 ];
+
+/// The paper's policy (two rungs, one way), from the repository root: the experiment's first
+/// configuration layer, under the user's files and the fixture's `config.toml`.
+pub const PAPER_CONFIG: &str = "configs/paper.toml";
 
 /// Files of a run that the regression compares (the others are derived or wall-clock).
 pub const COMPARED_FILES: [&str; 2] = ["trajectory.tum", "frames.csv"];
@@ -45,12 +49,12 @@ fn read(path: &Path) -> crate::Result<String> {
 pub fn run_variant(
     config: &Config,
     dataset: &Dataset,
-    (name, order): (&'static str, &[FeatureKind]),
+    (name, order): (&'static str, &[&str]),
     out: &Path,
     mut progress: impl FnMut(usize, usize),
 ) -> crate::Result<Variant> {
     let mut cfg = config.clone();
-    cfg.reconf.order = order.to_vec();
+    cfg.reconf.order = order.iter().map(|n| (*n).to_string()).collect();
     let variant_error = |source| Error::Variant { variant: name, source: Box::new(source) };
     let mut pipeline = Pipeline::from_config(&cfg, dataset).map_err(variant_error)?;
     let dir = out.join(name);

@@ -7,9 +7,12 @@
 //!   `"ok"`, `"interrupted"` (the stop flag was raised: by SIGINT or SIGTERM in `pmslam run`)
 //!   or `"failed"` (with the error), and the figures of the frames done;
 //! - `trajectory.tum`: the filter's pose per frame (TUM, readable by `evo`);
-//! - `frames.csv`: one row per frame (configuration, features, landmarks, α, β, confidence,
-//!   estimated and true pose; header first);
-//! - `events.csv`: one row per reconfiguration (frame, from, to, and the inputs that decided).
+//! - `frames.csv`: one row per frame (the rung that ran it, features, landmarks, α, β,
+//!   confidence, the action: `stay`, `hold`, `step_down` or `step_up`, estimated and true
+//!   pose; header first);
+//! - `events.csv`: one row per step along the ladder: `frame,event,from,to,cause,confidence,
+//!   alpha_s,beta`, with the rungs by name and the cause `slow`, `inaccurate`,
+//!   `slow_and_inaccurate` or `recovered` (see `pmslam_reconf::Cause`).
 //!
 //! A folder that holds a previous run's outputs is refused unless [`RunOptions::force`] is
 //! set, which removes them first: a reused folder never mixes two runs.
@@ -22,7 +25,6 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::config::FeatureKind;
 use crate::dataset::tum::Precision;
 use crate::dataset::{Dataset, FileError, TumPose};
 use crate::depth::Pose2;
@@ -50,8 +52,12 @@ pub struct RunReport {
     pub frames: usize,
     /// Frames in the dataset.
     pub dataset_frames: usize,
-    /// Configuration that processed each frame, in order of first use.
-    pub configurations: Vec<FeatureKind>,
+    /// Configurations (rungs, by name) that processed the frames, in order of first use.
+    pub configurations: Vec<String>,
+    /// Steps taken along the ladder (down and up).
+    pub switches: usize,
+    /// Sum of α over the frames (seconds).
+    pub total_time_s: f64,
     /// Frame after which the first switch happened.
     pub switch_frame: Option<usize>,
     /// Absolute trajectory error after a rigid alignment (with ground truth).
@@ -94,7 +100,7 @@ impl<'a> RunOptions<'a> {
 pub const OUTPUT_FILES: [&str; 4] = ["summary.json", "trajectory.tum", "frames.csv", "events.csv"];
 
 /// What the summary needs of a frame.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Trace {
     index: usize,
     timestamp_s: f64,
@@ -105,7 +111,7 @@ struct Trace {
     true_error_m: Option<f64>,
     signals: Option<SignalSample>,
     landmarks: usize,
-    configuration: FeatureKind,
+    configuration: String,
 }
 
 impl Trace {
@@ -120,7 +126,7 @@ impl Trace {
             true_error_m: r.true_error_m,
             signals: sample(r),
             landmarks: r.landmarks,
-            configuration: r.configuration,
+            configuration: r.configuration.clone(),
         }
     }
 }
@@ -130,17 +136,19 @@ struct Outputs {
     frames: BufWriter<File>,
     events: BufWriter<File>,
     dir: PathBuf,
+    /// The ladder's rung names, for the events.
+    names: Vec<String>,
 }
 
 const FRAMES_HEADER: &str = "frame,timestamp_s,configuration,detections,tracked,off_ground,too_far,accepted,rejected,augmented,landmarks,measured_time_s,modelled_time_s,alpha_s,beta,confidence,action,est_x_m,est_y_m,est_heading_rad,true_x_m,true_y_m,true_heading_rad,true_error_m,position_std_m,nis_normalised";
-const EVENTS_HEADER: &str = "frame,from,to,confidence,alpha_s,beta";
+const EVENTS_HEADER: &str = "frame,event,from,to,cause,confidence,alpha_s,beta";
 
 fn opt(v: Option<f64>) -> String {
     v.map_or_else(String::new, |x| format!("{x}"))
 }
 
 impl Outputs {
-    fn create(dir: &Path) -> crate::Result<Self> {
+    fn create(dir: &Path, names: Vec<String>) -> crate::Result<Self> {
         let io = |path: PathBuf| move |source| Error::Io(FileError { path, source });
         std::fs::create_dir_all(dir).map_err(io(dir.to_path_buf()))?;
         let open = |name: &str, header: Option<&str>| -> crate::Result<BufWriter<File>> {
@@ -156,6 +164,7 @@ impl Outputs {
             frames: open("frames.csv", Some(FRAMES_HEADER))?,
             events: open("events.csv", Some(EVENTS_HEADER))?,
             dir: dir.to_path_buf(),
+            names,
         })
     }
 
@@ -171,11 +180,7 @@ impl Outputs {
             .and_then(|()| self.trajectory.flush())
             .map_err(io("trajectory.tum"))?;
         let d = &r.decision;
-        let action = match d.action {
-            Action::Stay => "stay".to_string(),
-            Action::Hold => "hold".to_string(),
-            Action::Switch { to, .. } => format!("switch_to_{to}"),
-        };
+        let action = d.action.name();
         let t = r.truth;
         writeln!(
             self.frames,
@@ -209,11 +214,18 @@ impl Outputs {
         )
         .and_then(|()| self.frames.flush())
         .map_err(io("frames.csv"))?;
-        if let Action::Switch { from, to } = d.action {
+        if let Action::Switch { from, to, cause } = d.action {
             writeln!(
                 self.events,
-                "{},{from},{to},{},{},{}",
-                r.index, d.confidence, d.time, d.error
+                "{},{},{},{},{},{},{},{}",
+                r.index,
+                d.action.name(),
+                self.names.get(from).map_or("", String::as_str),
+                self.names.get(to).map_or("", String::as_str),
+                cause.name(),
+                d.confidence,
+                d.time,
+                d.error
             )
             .and_then(|()| self.events.flush())
             .map_err(io("events.csv"))?;
@@ -257,17 +269,19 @@ fn write_summary(dir: &Path, report: &RunReport, status: &Status<'_>) -> crate::
         Status::Failed(e) => ("failed", Some(*e)),
     };
     let text = format!(
-        "{{\n  \"status\": \"{status}\",\n  \"error\": {},\n  \"frames\": {},\n  \"dataset_frames\": {},\n  \"configurations\": [{}],\n  \"switch_frame\": {},\n  \"ate_aligned_rmse_m\": {},\n  \"ate_aligned_max_m\": {},\n  \"final_error_m\": {},\n  \"mean_time_before_s\": {},\n  \"mean_time_after_s\": {},\n  \"landmarks\": {},\n  \"frames_per_s\": {},\n  \"error_signals\": {{\n    \"covariance\": {},\n    \"innovation\": {}\n  }}\n}}\n",
+        "{{\n  \"status\": \"{status}\",\n  \"error\": {},\n  \"frames\": {},\n  \"dataset_frames\": {},\n  \"configurations\": [{}],\n  \"switches\": {},\n  \"switch_frame\": {},\n  \"ate_aligned_rmse_m\": {},\n  \"ate_aligned_max_m\": {},\n  \"final_error_m\": {},\n  \"mean_time_before_s\": {},\n  \"mean_time_after_s\": {},\n  \"total_time_s\": {},\n  \"landmarks\": {},\n  \"frames_per_s\": {},\n  \"error_signals\": {{\n    \"covariance\": {},\n    \"innovation\": {}\n  }}\n}}\n",
         error.map_or_else(|| "null".to_string(), |e| format!("{e:?}")),
         report.frames,
         report.dataset_frames,
         names.join(", "),
+        report.switches,
         report.switch_frame.map_or_else(|| "null".to_string(), |f| f.to_string()),
         json_num(ate.map(|a| a.rmse_m)),
         json_num(ate.map(|a| a.max_m)),
         json_num(report.final_error_m),
         json_num(Some(report.mean_time_before_s)),
         json_num(report.mean_time_after_s),
+        json_num(Some(report.total_time_s)),
         report.landmarks,
         json_num(Some(report.frames_per_s)),
         agreement_json(&report.signals.covariance),
@@ -286,10 +300,10 @@ pub fn summarise(records: &[FrameRecord], seconds: f64) -> RunReport {
 }
 
 fn summary(traces: &[Trace], dataset_frames: usize, status: RunStatus, seconds: f64) -> RunReport {
-    let mut configurations: Vec<FeatureKind> = Vec::new();
+    let mut configurations: Vec<String> = Vec::new();
     for r in traces {
         if !configurations.contains(&r.configuration) {
-            configurations.push(r.configuration);
+            configurations.push(r.configuration.clone());
         }
     }
     let switch_frame = traces.iter().find(|r| r.switched).map(|r| r.index);
@@ -312,6 +326,8 @@ fn summary(traces: &[Trace], dataset_frames: usize, status: RunStatus, seconds: 
         frames: traces.len(),
         dataset_frames,
         configurations,
+        switches: traces.iter().filter(|r| r.switched).count(),
+        total_time_s: traces.iter().map(|r| r.alpha).sum(),
         switch_frame,
         ate_aligned,
         final_error_m: traces.last().and_then(|r| r.true_error_m),
@@ -342,6 +358,18 @@ fn prepare(options: &RunOptions<'_>) -> crate::Result<()> {
     Ok(())
 }
 
+/// Frame `i`'s period: the gap to the previous frame's timestamp, to the next one's for the
+/// first frame, 1 s for a dataset of one frame (the timestamps increase strictly, so it is
+/// positive).
+fn frame_period(dataset: &Dataset, i: usize) -> f64 {
+    let t = |k: usize| dataset.odometry().get(k).map(|p| p.timestamp_s);
+    let gap = match i {
+        0 => t(1).zip(t(0)).map(|(b, a)| b - a),
+        _ => t(i).zip(t(i - 1)).map(|(b, a)| b - a),
+    };
+    gap.unwrap_or(1.0)
+}
+
 /// Runs `pipeline` over the frames of `dataset`, writing into the options' folder as it goes;
 /// `on_frame(record, total)` sees each frame's record once it is written. Stops early, with
 /// status [`RunStatus::Interrupted`], when the stop flag is raised. On a bad frame it stops
@@ -364,7 +392,7 @@ pub fn run_dataset(
     let mut traces: Vec<Trace> = Vec::new();
     let seconds = || started.elapsed().as_secs_f64();
     write_summary(out_dir, &summary(&traces, total, RunStatus::Finished, 0.0), &Status::Running)?;
-    let mut out = Outputs::create(out_dir)?;
+    let mut out = Outputs::create(out_dir, pipeline.configurations().to_vec())?;
     let mut status = RunStatus::Finished;
     for i in 0..total {
         if options.stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
@@ -375,6 +403,7 @@ pub fn run_dataset(
             let input = FrameInput {
                 index: frame.index,
                 timestamp_s: frame.timestamp_s,
+                period_s: frame_period(dataset, i),
                 image: &frame.image,
                 commanded: frame.odometry.to_planar(),
                 truth: frame.ground_truth.as_ref().map(TumPose::to_planar),

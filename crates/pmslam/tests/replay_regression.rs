@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use pmslam::replay::{COMPARED_FILES, VARIANTS, compare_runs, run_variant};
+use pmslam::replay::{COMPARED_FILES, PAPER_CONFIG, VARIANTS, compare_runs, run_variant};
 use pmslam::scene::Scene;
 
 fn root() -> PathBuf {
@@ -22,7 +22,8 @@ fn replay_of_the_circle_matches_the_stored_outputs() {
     // The frames are cached where `cargo xtask render` puts them: the target directory.
     let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
     let cache = tmp.parent().unwrap().to_path_buf();
-    let scene = Scene::open(&fixture(), &[], &cache, &|_, _| {}).unwrap();
+    let paper = root().join(PAPER_CONFIG);
+    let scene = Scene::open(&fixture(), &[&paper], &cache, &|_, _| {}).unwrap();
     let out = tmp.join("replay_regression");
     for variant in VARIANTS {
         run_variant(&scene.config, &scene.dataset, variant, &out, |_, _| {}).unwrap();
@@ -42,7 +43,7 @@ fn replay_of_the_circle_matches_the_stored_outputs() {
 /// (recipe rendered into the same cache, the fixture's config.toml over the defaults) and
 /// gives the replay's reconfigurable run, file for file.
 #[test]
-fn pmslam_run_on_the_fixture_gives_the_replay_s_reconfigurable_run() {
+fn pmslam_run_with_the_paper_policy_gives_the_replay_s_reconfigurable_run() {
     let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
     let cache = tmp.parent().unwrap().to_path_buf();
     let out = tmp.join("pmslam_run_circle");
@@ -54,6 +55,8 @@ fn pmslam_run_on_the_fixture_gives_the_replay_s_reconfigurable_run() {
         .arg(&out)
         .arg("--cache")
         .arg(&cache)
+        .arg("--config")
+        .arg(root().join(PAPER_CONFIG))
         .status()
         .unwrap();
     assert!(status.success());

@@ -45,7 +45,7 @@ fn tiny_dataset(dir: &Path, frames: usize) -> Dataset {
 }
 
 fn pipeline(dataset: &Dataset) -> Pipeline {
-    let text = "[metrics]\ntime_source = \"modelled\"\nerror_source = \"ground_truth\"\n";
+    let text = "[metrics]\ntime_source = \"modelled\"\nerror_source = \"ground_truth\"\n[reconf]\norder = [\"surf\", \"saliency\"]\n";
     let config = Config::from_toml_str(text, "test.toml").unwrap();
     let stages: Vec<Box<dyn FeatureStage>> =
         vec![Box::new(Blind(FeatureKind::Surf)), Box::new(Blind(FeatureKind::Saliency))];
@@ -221,7 +221,8 @@ fn evo_reads_the_trajectory_of_an_interrupted_run() {
     assert_eq!(o.status.code(), Some(130), "{}", String::from_utf8_lossy(&o.stderr));
     assert_complete_rows(&out, 5);
     let ape = std::process::Command::new(evo)
-        .args(["tum", "--align", "--no_warnings", "--verbose"])
+        // No alignment: the tiny traverse is a straight line, which Umeyama cannot align.
+        .args(["tum", "--no_warnings", "--verbose"])
         .arg(root.join("data/groundtruth.tum"))
         .arg(out.join("trajectory.tum"))
         .output()

@@ -3,7 +3,9 @@
 //! Sections (every key optional; `configs/default.toml` lists each with its default and why):
 //! `[camera]` (optional: the dataset owns the camera, see below), `[measurement]`, `[surf]`
 //! and `[saliency]` with their `tracker` tables (see [`features`]), `[ekf]`, `[fis]` (a
-//! `fuzzy-mamdani` engine), `[reconf]` and `[metrics]`.
+//! `fuzzy-mamdani` engine), `[reconf]` (the ladder of feature configurations and the policy),
+//! `[rung.NAME]` (named feature configurations for the ladder, see [`rungs`]) and
+//! `[metrics]`.
 //!
 //! Reading is serde with `deny_unknown_fields` throughout; every value is then checked once, by
 //! the crate that owns it (`Camera`, `MeasurementNoise`, `EkfConfig`, `Engine`, `Policy`, the
@@ -20,9 +22,11 @@
 //! dataset's, the run is refused with an error naming both files.
 
 pub mod features;
+pub mod rungs;
 mod sections;
 mod values;
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde::Deserialize;
@@ -35,7 +39,8 @@ pub use crate::features::FeatureKind;
 use crate::fuzzy::{Engine, EngineDef};
 use crate::reconf::Reconfigurator;
 pub use features::FeaturesConfig;
-pub use sections::{ErrorSource, MetricsConfig, ReconfConfig, TimeSource};
+pub use rungs::Rung;
+pub use sections::{ErrorSource, MetricsConfig, ReconfConfig, TimeSource, TimeUnit};
 use values::KeyError;
 
 /// The text of `configs/default.toml`: every section and key with its default and the reason
@@ -67,8 +72,11 @@ pub struct Config {
     pub ekf: EkfConfig,
     /// The fuzzy engine (`[fis]`).
     pub fis: Engine,
-    /// The reconfiguration policy (`[reconf]`).
+    /// The ladder and the reconfiguration policy (`[reconf]`).
     pub reconf: ReconfConfig,
+    /// The named feature configurations (`[rung.NAME]`), in name order, each resolved over
+    /// `features`.
+    pub rungs: Vec<Rung>,
     /// The sources of the FIS inputs (`[metrics]`).
     pub metrics: MetricsConfig,
 }
@@ -100,6 +108,7 @@ impl Default for Config {
                 ekf: EkfConfig::default(),
                 fis,
                 reconf: ReconfConfig::default(),
+                rungs: rungs::defaults(&FeaturesConfig::default()),
                 metrics: MetricsConfig::default(),
             },
             // Constants in range, and the paper's engine (tested in fuzzy-mamdani).
@@ -126,6 +135,8 @@ struct ConfigFile {
     reconf: sections::ReconfSection,
     #[serde(default)]
     metrics: sections::MetricsSection,
+    #[serde(default)]
+    rung: BTreeMap<String, rungs::RungSection>,
 }
 
 impl ConfigFile {
@@ -148,18 +159,23 @@ impl ConfigFile {
         };
         let out = &fis.definition().outputs[0];
         let range = [out.min, out.max];
+        let features = FeaturesConfig {
+            surf,
+            surf_tracker,
+            saliency,
+            saliency_tracker,
+            kernels: base.features.kernels,
+        };
+        let reconf = self.reconf.apply(&base.reconf, range)?;
+        let rungs = rungs::resolve(&self.rung, &features)?;
+        rungs::ladder(&reconf.order, &rungs, &features)?;
         Ok(Config {
             camera: base.camera.clone(),
             measurement: self.measurement.apply(&base.measurement)?,
-            features: FeaturesConfig {
-                surf,
-                surf_tracker,
-                saliency,
-                saliency_tracker,
-                kernels: base.features.kernels,
-            },
+            features,
             ekf: self.ekf.apply(&base.ekf)?,
-            reconf: self.reconf.apply(&base.reconf, range)?,
+            reconf,
+            rungs,
             metrics: self.metrics.apply(&base.metrics),
             fis,
         })
@@ -179,6 +195,17 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 impl Config {
+    /// The ladder `reconf.order` names, richest first: `surf` and `saliency` from
+    /// `features`, any other name from `rungs`.
+    ///
+    /// # Errors
+    /// [`Error::Stages`] for a name that is neither (a configuration read from a file is
+    /// checked at load; this catches an `order` set in code).
+    pub fn ladder(&self) -> crate::Result<Vec<Rung>> {
+        rungs::ladder(&self.reconf.order, &self.rungs, &self.features)
+            .map_err(|e| Error::Stages(e.message))
+    }
+
     /// Reads and validates a configuration file.
     ///
     /// # Errors
@@ -225,7 +252,8 @@ impl Config {
         // Unknown keys and wrong types, each in its own file.
         let files =
             docs.iter().map(Document::deserialize::<ConfigFile>).collect::<Result<Vec<_>, _>>()?;
-        let mut merged = toml::Table::new();
+        // The built-in rungs under every file, so a file may retune them key by key.
+        let mut merged = rungs::default_table();
         for (text, _) in layers {
             // Parsed once already, so this cannot fail; a failure would surface below.
             if let Ok(table) = text.strip_prefix('\u{feff}').unwrap_or(text).parse::<toml::Table>()

@@ -7,8 +7,7 @@ use serde::Deserialize;
 use super::values::{KeyError, OrOff};
 use crate::depth::MeasurementNoise;
 use crate::ekf::{EkfConfig, EkfError};
-use crate::features::FeatureKind;
-use crate::reconf::{Policy, ReconfError};
+use crate::reconf::{Direction, Policy, ReconfError};
 
 /// `[measurement]` as written.
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -106,6 +105,18 @@ pub enum TimeSource {
     Modelled,
 }
 
+/// The unit of α.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeUnit {
+    /// Seconds (the paper).
+    Seconds,
+    /// A fraction of the frame period, the real-time budget: the gap between the frame's
+    /// timestamp and the previous one's (the next one's for the first frame). 1 means the
+    /// frame took as long as the camera takes to deliver the next.
+    FramePeriod,
+}
+
 /// Where the FIS's error input β comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -123,13 +134,19 @@ pub enum ErrorSource {
 pub struct MetricsConfig {
     /// Source of α.
     pub time: TimeSource,
+    /// Unit of α.
+    pub time_unit: TimeUnit,
     /// Source of β.
     pub error: ErrorSource,
 }
 
 impl Default for MetricsConfig {
     fn default() -> Self {
-        MetricsConfig { time: TimeSource::Measured, error: ErrorSource::GroundTruth }
+        MetricsConfig {
+            time: TimeSource::Measured,
+            time_unit: TimeUnit::Seconds,
+            error: ErrorSource::GroundTruth,
+        }
     }
 }
 
@@ -138,6 +155,7 @@ impl Default for MetricsConfig {
 #[serde(deny_unknown_fields)]
 pub(crate) struct MetricsSection {
     time_source: Option<TimeSource>,
+    time_unit: Option<TimeUnit>,
     error_source: Option<ErrorSource>,
 }
 
@@ -145,6 +163,7 @@ impl MetricsSection {
     pub(crate) fn apply(&self, base: &MetricsConfig) -> MetricsConfig {
         MetricsConfig {
             time: self.time_source.unwrap_or(base.time),
+            time_unit: self.time_unit.unwrap_or(base.time_unit),
             error: self.error_source.unwrap_or(base.error),
         }
     }
@@ -153,29 +172,47 @@ impl MetricsSection {
 /// The `[reconf]` section, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReconfConfig {
-    /// Feature configurations in switching order (default: SURF, then saliency).
-    pub order: Vec<FeatureKind>,
-    /// Threshold, dwell and recovery.
+    /// The ladder: names of feature configurations from the richest to the cheapest, each
+    /// `surf`, `saliency` or a `[rung.NAME]` (default: SURF, the bounded SURF
+    /// `surf_bounded`, then saliency).
+    pub order: Vec<String>,
+    /// Threshold, dwell, recovery and direction.
     pub policy: Policy,
 }
 
 impl Default for ReconfConfig {
     fn default() -> Self {
         ReconfConfig {
-            order: vec![FeatureKind::Surf, FeatureKind::Saliency],
-            policy: Policy::default(),
+            order: ["surf", "surf_bounded", "saliency"].map(String::from).to_vec(),
+            policy: Policy {
+                direction: Direction::ByCause,
+                min_dwell_frames: DEFAULT_DWELL_FRAMES,
+                ..Policy::default()
+            },
         }
     }
+}
+
+/// Frames on a rung before the next step, by default (`configs/default.toml` says why).
+const DEFAULT_DWELL_FRAMES: usize = 10;
+
+/// `[reconf] direction` as written.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum DirectionName {
+    Down,
+    ByCause,
 }
 
 /// `[reconf]` as written.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct ReconfSection {
-    order: Option<Vec<FeatureKind>>,
+    order: Option<Vec<String>>,
     threshold: Option<f64>,
     min_dwell_frames: Option<usize>,
     recover_above: Option<OrOff<f64>>,
+    direction: Option<DirectionName>,
 }
 
 impl ReconfSection {
@@ -203,6 +240,11 @@ impl ReconfSection {
             threshold: self.threshold.unwrap_or(base.policy.threshold),
             min_dwell_frames: self.min_dwell_frames.unwrap_or(base.policy.min_dwell_frames),
             recover_above: self.recover_above.map_or(base.policy.recover_above, OrOff::into_option),
+            direction: match self.direction {
+                None => base.policy.direction,
+                Some(DirectionName::Down) => Direction::Down,
+                Some(DirectionName::ByCause) => Direction::ByCause,
+            },
         };
         policy.validate(output_range).map_err(|e| match e {
             ReconfError::Policy { key, message } => KeyError::new(format!("reconf.{key}"), message),

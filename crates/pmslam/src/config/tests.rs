@@ -20,11 +20,25 @@ fn the_default_file_is_config_default() {
     assert_eq!(parsed, Config::default());
     assert_eq!(Config::from_toml_str("", "empty.toml").unwrap(), Config::default());
     let c = Config::default();
-    assert_eq!(c.reconf.order, vec![FeatureKind::Surf, FeatureKind::Saliency]);
+    assert_eq!(c.reconf.order, ["surf", "surf_bounded", "saliency"].map(String::from));
+    let ladder = c.ladder().unwrap();
+    assert_eq!(ladder.iter().map(|r| r.kind).collect::<Vec<_>>(), {
+        use FeatureKind::{Saliency, Surf};
+        vec![Surf, Surf, Saliency]
+    });
+    // The bounded SURF is [surf] with its strongest points only.
+    let mut bounded = c.features.clone();
+    bounded.surf.hessian.max_points = Some(300);
+    assert_eq!(ladder[1].features, bounded);
+    assert_eq!(ladder[0].features, c.features);
     assert_eq!(c.fis.definition().inputs, EngineDef::paper().inputs);
     assert_eq!(
         c.metrics,
-        MetricsConfig { time: TimeSource::Measured, error: ErrorSource::GroundTruth }
+        MetricsConfig {
+            time: TimeSource::Measured,
+            time_unit: TimeUnit::Seconds,
+            error: ErrorSource::GroundTruth,
+        }
     );
     assert!(c.camera.is_none());
 }
@@ -100,7 +114,7 @@ fn syntax_errors_name_the_line() {
 fn unknown_sections_and_keys_name_the_line_and_key() {
     refused(
         "[cammera]\nheight_m = 2\n",
-        "c.toml:1:2: cammera: unknown field `cammera`, expected one of `camera`, `measurement`, `surf`, `saliency`, `ekf`, `fis`, `reconf`, `metrics`",
+        "c.toml:1:2: cammera: unknown field `cammera`, expected one of `camera`, `measurement`, `surf`, `saliency`, `ekf`, `fis`, `reconf`, `metrics`, `rung`",
     );
     refused(
         "\n[surf]\noctave = 4\n",
@@ -136,7 +150,7 @@ fn wrong_types_name_the_line_and_key() {
     );
     refused(
         "[reconf]\norder = [\"surf\", \"orb\"]\n",
-        "c.toml:2:18: reconf.order[1]: unknown variant `orb`, expected `surf` or `saliency`",
+        "c.toml:2:18: reconf.order[1]: unknown configuration `orb`: expected `surf`, `saliency`, `surf_bounded` (a [rung.NAME] table defines another)",
     );
     refused(
         "[saliency]\npreset = \"mars\"\n",
@@ -399,5 +413,67 @@ fn a_camera_is_given_by_its_fields_of_view_or_by_pinhole_intrinsics() {
     refused(
         &format!("{base}fx_px = 0\nfy_px = 387.6\n"),
         "c.toml:8:1: camera.fx_px: must be in (0, 1e8], found 0",
+    );
+}
+
+#[test]
+fn rungs_are_their_kind_s_section_with_some_keys_changed() {
+    let text = "[surf]\nthreshold = 0.002\n[rung.surf_fast]\nkind = \"surf\"\nsurf = { octaves = 2, tracker = { max_missed = 1 } }\n[rung.blobs_few]\nkind = \"saliency\"\n[rung.blobs_few.saliency]\nmax_blobs = 20\n[reconf]\norder = [\"surf\", \"surf_fast\", \"blobs_few\"]\n";
+    let c = Config::from_toml_str(text, "c.toml").unwrap();
+    let ladder = c.ladder().unwrap();
+    assert_eq!(
+        ladder.iter().map(|r| (r.name.as_str(), r.kind)).collect::<Vec<_>>(),
+        [
+            ("surf", FeatureKind::Surf),
+            ("surf_fast", FeatureKind::Surf),
+            ("blobs_few", FeatureKind::Saliency)
+        ]
+    );
+    // Over the run's [surf], not SURF's defaults.
+    let mut fast = c.features.clone();
+    fast.surf.hessian.octaves = 2;
+    fast.surf_tracker.max_missed = 1;
+    assert_eq!(ladder[1].features, fast);
+    assert_eq!(fast.surf.hessian.threshold, 0.002);
+    let mut few = c.features.clone();
+    few.saliency.blobs.max_blobs = Some(20);
+    assert_eq!(ladder[2].features, few);
+    // A later layer retunes a rung key by key; the built-in bounded SURF too.
+    let over = "[rung.surf_bounded.surf]\nmax_points = 50\n";
+    let c = Config::from_layers(&[(text, "a.toml"), (over, "b.toml")]).unwrap();
+    let bounded = c.rungs.iter().find(|r| r.name == "surf_bounded").unwrap();
+    assert_eq!(bounded.features.surf.hessian.max_points, Some(50));
+    assert_eq!(bounded.features.surf.hessian.threshold, 0.002);
+}
+
+#[test]
+fn bad_rungs_name_the_rung_and_the_key() {
+    refused(
+        "[rung.x]\nkind = \"surf\"\nsurf = { octaves = 0 }\n",
+        "c.toml:3:10: rung.x.surf.octaves: must be in 1..=8, found 0",
+    );
+    refused(
+        "[rung.x]\nkind = \"surf\"\nsaliency = { max_blobs = 3 }\n",
+        "c.toml:3:1: rung.x.saliency: a `surf` rung is tuned by rung.x.surf only",
+    );
+    refused(
+        "[rung.x]\nsurf = { octaves = 3 }\n",
+        "c.toml:1:7: rung.x.kind: missing: \"surf\" or \"saliency\"",
+    );
+    refused(
+        "[rung.surf]\nkind = \"surf\"\n",
+        "c.toml:1:7: rung.surf: is a built-in configuration: tune it in its own section",
+    );
+    refused(
+        "[rung.Fast]\nkind = \"surf\"\n",
+        "c.toml:1:7: rung.Fast: a rung's name is lower-case letters, digits and `_`",
+    );
+    refused(
+        "[rung.x]\nkind = \"orb\"\n",
+        "c.toml:2:8: rung.x.kind: unknown variant `orb`, expected `surf` or `saliency`",
+    );
+    refused(
+        "[reconf]\ndirection = \"sideways\"\n",
+        "c.toml:2:13: reconf.direction: unknown variant `sideways`, expected `down` or `by_cause`",
     );
 }

@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use image::GrayImage;
 
-use crate::config::{Config, ErrorSource, FeatureKind, TimeSource};
+use crate::config::{Config, ErrorSource, FeatureKind, TimeSource, TimeUnit};
 use crate::dataset::Dataset;
 use crate::depth::{Camera, DepthError, MeasurementNoise, Pose2};
 use crate::ekf::{Ekf, FrameReport, Measurement, Odometry};
@@ -44,11 +44,13 @@ const START_POSE_STD: [f64; 3] = [1e-3, 1e-3, 1e-4];
 pub struct Pipeline {
     camera: Camera,
     noise: MeasurementNoise,
-    order: Vec<FeatureKind>,
+    /// The ladder: each rung's name and kind.
+    order: Vec<(String, FeatureKind)>,
     stages: Vec<Box<dyn FeatureStage>>,
     ekf: Ekf,
     reconf: Reconfigurator,
     time_source: TimeSource,
+    time_unit: TimeUnit,
     error_source: ErrorSource,
     cost: CostModel,
     previous_commanded: Option<Pose2>,
@@ -107,12 +109,12 @@ impl Pipeline {
             .first()
             .map(crate::dataset::TumPose::to_planar)
             .ok_or_else(|| Error::EmptyDataset(dataset.root().to_path_buf()))?;
-        let stages = build_stages(&config.reconf.order, &config.features)?;
+        let stages = build_stages(&config.ladder()?)?;
         Pipeline::new(config, camera, stages, start, CostModel::default())
     }
 
-    /// A pipeline from its parts: `stages` one per entry of `config.reconf.order` (same kinds,
-    /// same order), starting at the commanded pose `start`.
+    /// A pipeline from its parts: `stages` one per rung of `config.reconf.order` (the rungs'
+    /// kinds, in order), starting at the commanded pose `start`.
     ///
     /// # Errors
     /// [`Error::Stages`] when the stages do not match the order; a filter or policy
@@ -124,12 +126,13 @@ impl Pipeline {
         start: Pose2,
         cost: CostModel,
     ) -> crate::Result<Self> {
-        let order = config.reconf.order.clone();
-        let names: Vec<&str> = stages.iter().map(|s| s.kind().name()).collect();
-        if names != order.iter().map(|k| k.name()).collect::<Vec<_>>() {
+        let order: Vec<(String, FeatureKind)> =
+            config.ladder()?.into_iter().map(|r| (r.name, r.kind)).collect();
+        let kinds: Vec<&str> = stages.iter().map(|s| s.kind().name()).collect();
+        if kinds != order.iter().map(|(_, k)| k.name()).collect::<Vec<_>>() {
             return Err(Error::Stages(format!(
-                "stages {names:?} do not match the configured order {:?}",
-                order.iter().map(|k| k.name()).collect::<Vec<_>>()
+                "stages {kinds:?} do not match the configured order {:?}",
+                order.iter().map(|(n, k)| format!("{n} ({k})")).collect::<Vec<_>>()
             )));
         }
         let cov0 = [
@@ -140,7 +143,7 @@ impl Pipeline {
         let ekf =
             Ekf::new(config.ekf, start, cov0).map_err(|source| Error::Ekf { frame: 0, source })?;
         let engine: Engine = config.fis.clone();
-        let names = order.iter().map(|k| k.name().to_string()).collect();
+        let names = order.iter().map(|(n, _)| n.clone()).collect();
         let reconf = Reconfigurator::new(engine, config.reconf.policy, names)?;
         Ok(Pipeline {
             camera,
@@ -150,6 +153,7 @@ impl Pipeline {
             ekf,
             reconf,
             time_source: config.metrics.time,
+            time_unit: config.metrics.time_unit,
             error_source: config.metrics.error,
             cost,
             previous_commanded: None,
@@ -168,9 +172,14 @@ impl Pipeline {
         &self.camera
     }
 
-    /// The configuration that will process the next frame.
-    pub fn current_configuration(&self) -> FeatureKind {
-        self.order[self.reconf.current()]
+    /// The ladder's rungs by name, richest first.
+    pub fn configurations(&self) -> &[String] {
+        self.reconf.names()
+    }
+
+    /// The name of the configuration (rung) that will process the next frame.
+    pub fn current_configuration(&self) -> &str {
+        &self.order[self.reconf.current()].0
     }
 
     /// Processes one frame: the paper's Figure 1, stage by stage.
@@ -196,7 +205,8 @@ impl Pipeline {
         Ok(FrameRecord {
             index: input.index,
             timestamp_s: input.timestamp_s,
-            configuration: self.order[seen.stage],
+            configuration: self.order[seen.stage].0.clone(),
+            kind: self.order[seen.stage].1,
             detections: seen.detections,
             tracked: seen.tracks.len(),
             off_ground: ground.off_ground,
@@ -287,7 +297,7 @@ impl Pipeline {
         measured_time_s: f64,
     ) -> Signals {
         let pixels = f64::from(input.image.width()) * f64::from(input.image.height());
-        let surf = self.order[seen.stage] == FeatureKind::Surf;
+        let surf = self.order[seen.stage].1 == FeatureKind::Surf;
         let detections = seen.detections;
         let m = report.accepted as f64;
         let cost_terms = CostTerms {
@@ -306,9 +316,13 @@ impl Pipeline {
         let modelled_time_s = self.cost.time_s(&cost_terms);
         let estimate = self.ekf.world_from_rover();
         let true_error_m = input.truth.map(|t| estimate.distance_to(&t));
-        let alpha = match self.time_source {
+        let seconds = match self.time_source {
             TimeSource::Measured => measured_time_s,
             TimeSource::Modelled => modelled_time_s,
+        };
+        let alpha = match self.time_unit {
+            TimeUnit::Seconds => seconds,
+            TimeUnit::FramePeriod => seconds / input.period_s,
         };
         let beta = match self.error_source {
             ErrorSource::GroundTruth => true_error_m.unwrap_or(0.0),

@@ -14,6 +14,10 @@ pub struct FrameInput<'a> {
     pub index: usize,
     /// Timestamp, seconds.
     pub timestamp_s: f64,
+    /// The frame period, seconds: the gap to the previous frame's timestamp (to the next
+    /// one's for the first frame). α in [`crate::config::TimeUnit::FramePeriod`] is divided
+    /// by it.
+    pub period_s: f64,
     /// The image.
     pub image: &'a GrayImage,
     /// The commanded (odometry) pose at this frame, world frame.
@@ -29,8 +33,10 @@ pub struct FrameRecord {
     pub index: usize,
     /// Timestamp, seconds.
     pub timestamp_s: f64,
-    /// The feature configuration that processed the frame.
-    pub configuration: FeatureKind,
+    /// The feature configuration (the ladder's rung, by name) that processed the frame.
+    pub configuration: String,
+    /// Its kind of stage.
+    pub kind: FeatureKind,
     /// Detections of the stage.
     pub detections: usize,
     /// Confirmed tracks observed (candidate measurements).

@@ -35,8 +35,10 @@ impl FeatureStage for Oracle {
     fn reset(&mut self) {}
 }
 
+/// `text` over a two-rung ladder of the test stages' kinds.
 fn config(text: &str) -> Config {
-    Config::from_toml_str(text, "test.toml").unwrap()
+    let two = "[reconf]\norder = [\"surf\", \"saliency\"]\n";
+    Config::from_layers(&[(two, "two.toml"), (text, "test.toml")]).unwrap()
 }
 
 #[test]
@@ -85,6 +87,7 @@ fn with_perfect_tracks_the_filter_follows_the_true_path_not_the_command() {
         let input = FrameInput {
             index: k,
             timestamp_s: k as f64,
+            period_s: 1.0,
             image: &image,
             commanded: commanded[k],
             truth: Some(truth[k]),
@@ -176,6 +179,7 @@ fn points_near_the_horizon_are_dropped_and_counted() {
         let input = FrameInput {
             index: k,
             timestamp_s: k as f64,
+            period_s: 1.0,
             image: &image,
             commanded: pose,
             truth: None,
@@ -208,12 +212,50 @@ fn a_non_finite_alpha_stops_the_run_naming_the_frame() {
     let input = FrameInput {
         index: 4,
         timestamp_s: 0.0,
+        period_s: 1.0,
         image: &image,
         commanded: Pose2::IDENTITY,
         truth: None,
     };
     let e = p.step(&input).unwrap_err().to_string();
     assert_eq!(e, "frame 4: α (computation time) is inf: the reconfiguration cannot decide on it");
+}
+
+#[test]
+fn alpha_in_frame_periods_is_the_time_over_the_frame_s_period() {
+    let frame = |unit: &str, period_s: f64| {
+        let text = format!(
+            "[metrics]\ntime_source = \"modelled\"\ntime_unit = \"{unit}\"\nerror_source = \"covariance\"\n"
+        );
+        let stages: Vec<Box<dyn FeatureStage>> = vec![
+            Box::new(FixedPixels { kind: FeatureKind::Surf, pixels: vec![] }),
+            Box::new(FixedPixels { kind: FeatureKind::Saliency, pixels: vec![] }),
+        ];
+        let mut p = Pipeline::new(
+            &config(&text),
+            Camera::paper(),
+            stages,
+            Pose2::IDENTITY,
+            CostModel::default(),
+        )
+        .unwrap();
+        let image = GrayImage::new(64, 64);
+        let input = FrameInput {
+            index: 0,
+            timestamp_s: 0.0,
+            period_s,
+            image: &image,
+            commanded: Pose2::IDENTITY,
+            truth: None,
+        };
+        p.step(&input).unwrap()
+    };
+    let seconds = frame("seconds", 0.25);
+    assert!(seconds.modelled_time_s > 0.0);
+    assert_eq!(seconds.decision.time, seconds.modelled_time_s);
+    let budget = frame("frame_period", 0.25);
+    assert_eq!(budget.modelled_time_s, seconds.modelled_time_s);
+    assert_eq!(budget.decision.time, seconds.modelled_time_s / 0.25);
 }
 
 /// A dataset of one black frame from the paper's camera, without ground truth, in its own
