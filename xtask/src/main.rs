@@ -29,7 +29,9 @@ commands:
         detect and describe features, writing the peers' CSV formats
   replay FIXTURE [--out DIR] [--config FILE] [--measured]
         the paper's experiment: render FIXTURE if needed, run it reconfigurable,
-        SURF only and saliency only, print a summary and write Figures 7-11 (SVG)
+        SURF only and saliency only (configs/paper.toml), print a summary, write
+        Figures 7-11 (SVG) and compare each run with FIXTURE/expected when it has
+        one (a difference is an error)
   calibrate FIXTURE [--config FILE]
         run FIXTURE's three variants with the measured time and fit the cost model
         of the modelled time to it (prints the coefficients and the fit)

@@ -311,6 +311,46 @@ fn replay(args: &[String], bless: bool) -> Result<()> {
             }
         }
         println!("blessed: {}", args.fixture.join("expected").display());
+        return Ok(());
+    }
+    if args.measured || args.config.is_some() {
+        println!("regression: not compared (--measured or --config changes the runs)");
+        return Ok(());
+    }
+    check_expected(&args.fixture, &variants, &out)
+}
+
+/// Compares each variant's outputs with the fixture's stored ones (`expected/<variant>/`,
+/// written by `cargo xtask bless`), when it has them: an error on any difference.
+fn check_expected(fixture: &Path, variants: &[Variant], out: &Path) -> Result<()> {
+    let expected = fixture.join("expected");
+    if !expected.is_dir() {
+        println!(
+            "regression: {} has no expected outputs (cargo xtask bless stores them)",
+            fixture.display()
+        );
+        return Ok(());
+    }
+    let mut failed = 0;
+    for v in variants {
+        let diffs = replay::compare_runs(&expected.join(v.name), &out.join(v.name))?;
+        if diffs.is_empty() {
+            println!("regression: {} matches {}", v.name, expected.join(v.name).display());
+        } else {
+            failed += 1;
+            println!("regression: {} differs in {} places, first:", v.name, diffs.len());
+            for d in diffs.iter().take(8) {
+                println!("  {d}");
+            }
+        }
+    }
+    if failed > 0 {
+        bail!(
+            "{failed} of {} variants differ from {} (if the change is intended: cargo xtask bless {})",
+            variants.len(),
+            expected.display(),
+            fixture.display()
+        );
     }
     Ok(())
 }

@@ -1,6 +1,9 @@
-//! Regression: a fresh replay of `fixtures/circle` reproduces the stored trajectories and
+//! Regression: a fresh run of `fixtures/circle` reproduces the stored trajectories and
 //! per-frame logs in `fixtures/circle/expected/` (modelled computation time, so the runs are
-//! deterministic). Only `cargo xtask bless fixtures/circle` rewrites those files.
+//! deterministic). Only `cargo xtask bless fixtures/circle` rewrites those files. Here:
+//! `pmslam run` with the paper's policy against the stored reconfigurable variant, and the
+//! comparison itself; `cargo xtask replay fixtures/circle` (which CI runs) checks all three
+//! variants.
 
 #![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
@@ -17,7 +20,10 @@ fn fixture() -> PathBuf {
     root().join("fixtures/circle")
 }
 
+// `cargo xtask replay fixtures/circle` makes the same comparison, and CI runs that (in the
+// dev profile the three variants take minutes, so the test suite leaves it to the replay).
 #[test]
+#[ignore = "cargo xtask replay fixtures/circle checks the same; run with --ignored"]
 fn replay_of_the_circle_matches_the_stored_outputs() {
     // The frames are cached where `cargo xtask render` puts them: the target directory.
     let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
