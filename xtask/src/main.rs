@@ -13,6 +13,7 @@ mod fuzz;
 mod plot;
 mod render;
 mod replay;
+mod suite;
 
 const USAGE: &str = "\
 usage: cargo xtask <command> [args]
@@ -39,6 +40,11 @@ commands:
         mutation fuzzing of the file readers (config, fis, fll, matlab, fcl, manifest,
         tum, recipe, frame; default all, 100000 cases each), each target in a child process so that
         aborts and hangs count; failing inputs are saved under fixtures/fuzz/
+  suite [FIXTURE...] [--out DIR]
+        every fixture (default: all of fixtures/) as the default ladder, the paper's
+        policy and each rung alone; writes target/suite/scoreboard.md and .json (ATE,
+        its share of the distance, final error, α total, mean and p95, steps, the
+        ladder's verdicts) and an error-against-cost SVG per fixture
   bless FIXTURE
         replay FIXTURE and store its trajectories and per-frame logs in
         FIXTURE/expected/, which the regression test compares with
@@ -187,6 +193,7 @@ fn run(args: &[String]) -> Result<()> {
         "bless" => replay::bless(rest),
         "calibrate" => replay::calibrate(rest),
         "fuzz" => fuzz::run(rest),
+        "suite" => suite::run(rest),
         "fuzz-child" => fuzz::child(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");

@@ -16,6 +16,13 @@ pub struct Series {
     pub dashed: bool,
 }
 
+impl Series {
+    /// A series drawn as markers only (one point per variant of a scoreboard).
+    pub fn points(name: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series { name: name.into(), points, dashed: false }
+    }
+}
+
 /// A line chart; `hlines`/`vlines` are labelled reference lines (a threshold, a switch).
 pub struct Chart<'a> {
     /// Title.
@@ -83,8 +90,17 @@ fn bounds(chart: &Chart<'_>) -> (f64, f64, f64, f64) {
     (x0, x1, y0, y1)
 }
 
-/// Draws `chart` to an SVG file.
+/// Draws `chart` to an SVG file, its series as lines.
 pub fn line_chart(path: &Path, chart: &Chart<'_>) -> Result<()> {
+    draw(path, chart, false)
+}
+
+/// Draws `chart` to an SVG file, its series as markers (a scatter plot).
+pub fn scatter(path: &Path, chart: &Chart<'_>) -> Result<()> {
+    draw(path, chart, true)
+}
+
+fn draw(path: &Path, chart: &Chart<'_>, markers: bool) -> Result<()> {
     let root = SVGBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (x0, x1, y0, y1) = bounds(chart);
@@ -120,7 +136,10 @@ pub fn line_chart(path: &Path, chart: &Chart<'_>) -> Result<()> {
         let style = ShapeStyle::from(&color).stroke_width(2);
         let pts: Vec<(f64, f64)> =
             s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
-        let anno = if s.dashed {
+        let anno = if markers {
+            let filled = ShapeStyle::from(&color).filled();
+            c.draw_series(pts.into_iter().map(|p| Circle::new(p, 5, filled))).map_err(err)?
+        } else if s.dashed {
             c.draw_series(DashedLineSeries::new(pts, 5, 4, style)).map_err(err)?
         } else {
             c.draw_series(LineSeries::new(pts, style)).map_err(err)?
