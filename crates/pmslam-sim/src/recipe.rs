@@ -244,20 +244,14 @@ impl Recipe {
         in_range("terrain.albedo_variation", t.albedo_variation, 0.0, 1.0, true, false)?;
 
         let c = &self.craters;
-        positive("craters.min_radius_m", c.min_radius_m)?;
-        positive("craters.max_radius_m", c.max_radius_m)?;
-        ordered("craters.min_radius_m", c.min_radius_m, "craters.max_radius_m", c.max_radius_m)?;
-        positive("craters.slope", c.slope)?;
+        power_law_sizes("craters", c.min_radius_m, c.max_radius_m, c.slope)?;
         in_range("craters.depth_ratio", c.depth_ratio, 0.0, 1.0, true, true)?;
         in_range("craters.rim_ratio", c.rim_ratio, 0.0, 0.5, true, true)?;
         at_most("craters.count", c.count, 1_000_000)?;
 
         let b = &self.boulders;
         at_most("boulders.count", b.count, 1_000_000)?;
-        positive("boulders.min_radius_m", b.min_radius_m)?;
-        positive("boulders.max_radius_m", b.max_radius_m)?;
-        ordered("boulders.min_radius_m", b.min_radius_m, "boulders.max_radius_m", b.max_radius_m)?;
-        positive("boulders.slope", b.slope)?;
+        power_law_sizes("boulders", b.min_radius_m, b.max_radius_m, b.slope)?;
         in_range("boulders.height_ratio", b.height_ratio, 0.0, 2.0, false, true)?;
         in_range("boulders.burial_min", b.burial_min, 0.0, 1.0, true, false)?;
         in_range("boulders.burial_max", b.burial_max, 0.0, 1.0, true, false)?;
@@ -369,6 +363,21 @@ fn mean_square_radius(lo: f64, hi: f64, b: f64) -> f64 {
         (hi.powf(2.0 - b) - lo.powf(2.0 - b)) / (2.0 - b)
     };
     b * integral / z
+}
+
+/// The checks of a power-law size distribution (`craters`, `boulders`): positive radii in
+/// order and a positive slope, under `section`'s keys.
+fn power_law_sizes(
+    section: &str,
+    min_radius_m: f64,
+    max_radius_m: f64,
+    slope: f64,
+) -> Result<(), Error> {
+    let (min_key, max_key) = (format!("{section}.min_radius_m"), format!("{section}.max_radius_m"));
+    positive(&min_key, min_radius_m)?;
+    positive(&max_key, max_radius_m)?;
+    ordered(&min_key, min_radius_m, &max_key, max_radius_m)?;
+    positive(&format!("{section}.slope"), slope)
 }
 
 fn missing_for(key: &str, kind: PathKind) -> Error {

@@ -22,37 +22,14 @@ const STREAM_ALBEDO: u128 = 0x616c_6265_646f; // "albedo"
 const STREAM_CRATERS: u128 = 0x6372_6174; // "crat"
 const STREAM_BOULDERS: u128 = 0x626f_756c; // "boul"
 const STREAM_ROCK_TEXTURE: u128 = 0x726f_636b; // "rock"
-/// Rock surface texture: largest octave (metres) and Hurst exponent.
-const ROCK_TEXTURE_LARGEST_M: f64 = 0.25;
-const ROCK_TEXTURE_HURST: f64 = 0.6;
-/// Relief of the rock texture as a fraction of a rock's half-height, times irregularity.
-const ROCK_RELIEF: f64 = 0.15;
-/// Albedo variation across a rock's surface, times irregularity.
-const ROCK_ALBEDO_VARIATION: f64 = 0.5;
-
 /// The smallest fractal octave spans this many grid cells (finer would alias).
 const SMALLEST_OCTAVE_CELLS: f64 = 2.0;
-/// Wavelength of the largest albedo octave, metres: regolith patches a few metres across.
-const ALBEDO_LARGEST_M: f64 = 4.0;
-/// Hurst exponent of albedo noise: rougher than the ground, so fine speckle survives.
-const ALBEDO_HURST: f64 = 0.25;
-/// Albedo never drops below this fraction of the mean (no black holes in the regolith).
-const ALBEDO_FLOOR: f32 = 0.3;
 /// Crater ejecta fade to zero at this many radii from the centre.
 const EJECTA_EXTENT_RADII: f64 = 3.0;
-/// Freshness of a crater is uniform in this range: 1 is fresh (full depth and rim), lower
-/// values are degraded, shallower craters.
-const FRESHNESS_RANGE: (f64, f64) = (0.25, 1.0);
-/// Fresh ejecta and walls are this much brighter than mature regolith (at freshness 1).
-const FRESH_ALBEDO_BOOST: f64 = 0.25;
-/// Placement attempts per boulder before giving up with `boulders.count`.
-const BOULDER_ATTEMPTS: usize = 200;
 /// A boulder's outline may bulge to this multiple of its semi-axes (bounds the stamp).
 const OUTLINE_BOUND: f64 = 1.45;
 /// Block sides (cells) of the max-height pyramid levels, finest first.
 pub(crate) const PYRAMID_BLOCKS: [usize; 4] = [2, 8, 32, 128];
-/// Width of the shadow edge (penumbra), in grid cells of height change along the sun ray.
-const PENUMBRA_CELLS: f32 = 0.7;
 
 /// A crater as stamped: centre, radius (at the rim crest), depth and rim height.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -132,11 +109,32 @@ impl BoulderShape {
 }
 
 /// Fine relief and albedo across rock surfaces.
-struct RockTexture<'a> {
-    noise: &'a Fbm,
+struct RockTexture {
+    noise: Fbm,
     inv_rms: f64,
     relief: f64,
     albedo_variation: f64,
+}
+
+impl RockTexture {
+    /// The recipe's rock texture on a grid of spacing `cell`.
+    fn new(recipe: &Recipe, cell: f64) -> Self {
+        /// Largest octave (metres) and Hurst exponent of the rock surface texture.
+        const LARGEST_M: f64 = 0.25;
+        const HURST: f64 = 0.6;
+        /// Relief of the texture as a fraction of a rock's half-height, times irregularity.
+        const RELIEF: f64 = 0.15;
+        /// Albedo variation across a rock's surface, times irregularity.
+        const ALBEDO_VARIATION: f64 = 0.5;
+        let noise = fractal(recipe, STREAM_ROCK_TEXTURE, LARGEST_M, HURST, cell);
+        let irregularity = recipe.boulders.irregularity;
+        Self {
+            inv_rms: 1.0 / noise.estimate_rms(recipe.terrain.size_m),
+            noise,
+            relief: RELIEF * irregularity,
+            albedo_variation: ALBEDO_VARIATION * irregularity,
+        }
+    }
 }
 
 /// A square height field with its albedo and shadow maps.
@@ -184,33 +182,14 @@ impl Terrain {
         let origin = -t.size_m / 2.0;
 
         // Fractal ground, rescaled to exactly `roughness_m` RMS about a zero mean.
-        let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_GROUND);
-        let ground =
-            Fbm::new(&mut rng, t.largest_scale_m, SMALLEST_OCTAVE_CELLS * cell, t.hurst, t.size_m);
+        let ground = fractal(recipe, STREAM_GROUND, t.largest_scale_m, t.hurst, cell);
         let mut heights = ground.fill_grid(n, origin, cell);
         let (mean, rms) = mean_rms(&heights, n);
         let scale = if rms > 0.0 { (t.roughness_m / rms) as f32 } else { 0.0 };
         let mean = mean as f32;
         heights.par_iter_mut().for_each(|h| *h = (*h - mean) * scale);
 
-        // Albedo: unit-RMS fractal noise around the mean.
-        let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_ALBEDO);
-        let speckle = Fbm::new(
-            &mut rng,
-            ALBEDO_LARGEST_M,
-            SMALLEST_OCTAVE_CELLS * cell,
-            ALBEDO_HURST,
-            t.size_m,
-        );
-        let mut albedo = speckle.fill_grid(n, origin, cell);
-        let (amean, arms) = mean_rms(&albedo, n);
-        let (amean, arms) = (amean as f32, arms.max(1e-12) as f32);
-        let base = t.albedo as f32;
-        let var = t.albedo_variation as f32;
-        albedo.par_iter_mut().for_each(|a| {
-            *a = base * (1.0 + var * (*a - amean) / arms).max(ALBEDO_FLOOR);
-        });
-
+        let mut albedo = albedo_map(recipe, n, origin, cell);
         let craters = sample_craters(recipe);
         stamp_craters(&craters, &mut heights, &mut albedo, n, origin, cell);
 
@@ -230,21 +209,7 @@ impl Terrain {
             roughness: t.roughness_m,
         };
         let shapes = terrain.sample_boulders(recipe, keep_clear)?;
-        let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_ROCK_TEXTURE);
-        let rock = Fbm::new(
-            &mut rng,
-            ROCK_TEXTURE_LARGEST_M,
-            SMALLEST_OCTAVE_CELLS * cell,
-            ROCK_TEXTURE_HURST,
-            t.size_m,
-        );
-        let rock_rms = rock.estimate_rms(t.size_m);
-        let texture = RockTexture {
-            noise: &rock,
-            inv_rms: 1.0 / rock_rms,
-            relief: ROCK_RELIEF * recipe.boulders.irregularity,
-            albedo_variation: ROCK_ALBEDO_VARIATION * recipe.boulders.irregularity,
-        };
+        let texture = RockTexture::new(recipe, cell);
         for (k, shape) in shapes.iter().enumerate() {
             let top = terrain.stamp_boulder(shape, &texture, leave_out != Some(k));
             terrain.boulders.push(Boulder {
@@ -358,8 +323,10 @@ impl Terrain {
         recipe: &Recipe,
         keep_clear: &[Pose2],
     ) -> Result<Vec<BoulderShape>, Error> {
+        /// Placement attempts per boulder before giving up with `boulders.count`.
+        const ATTEMPTS: usize = 200;
         let b = &recipe.boulders;
-        let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_BOULDERS);
+        let mut rng = seeded(recipe, STREAM_BOULDERS);
         let mut radii: Vec<f64> = (0..b.count)
             .map(|_| power_law(&mut rng, b.min_radius_m, b.max_radius_m, b.slope))
             .collect();
@@ -379,7 +346,7 @@ impl Terrain {
         for (placed, &r) in radii.iter().enumerate() {
             let bound = r * OUTLINE_BOUND;
             let mut found = None;
-            for _ in 0..BOULDER_ATTEMPTS {
+            for _ in 0..ATTEMPTS {
                 let x = rng.random_range(-half + bound..=half - bound);
                 let y = rng.random_range(-half + bound..=half - bound);
                 if clearance_sq(x, y, bound) {
@@ -477,7 +444,7 @@ impl Terrain {
     }
 
     /// Stamps a boulder (if `apply`), returning its top height at its centre.
-    fn stamp_boulder(&mut self, s: &BoulderShape, texture: &RockTexture<'_>, apply: bool) -> f64 {
+    fn stamp_boulder(&mut self, s: &BoulderShape, texture: &RockTexture, apply: bool) -> f64 {
         let lo_i = (((s.x - s.bound - self.origin) / self.cell).floor().max(0.0)) as usize;
         let hi_i = ((((s.x + s.bound - self.origin) / self.cell).ceil()) as usize).min(self.n - 1);
         let lo_j = (((s.y - s.bound - self.origin) / self.cell).floor().max(0.0)) as usize;
@@ -509,6 +476,8 @@ impl Terrain {
     /// the height of the shadow volume over p (δ one step towards the sun); p is in shadow when
     /// the volume over its upstream neighbour, lowered by the sun's slope, is above h(p).
     fn shadow_map(&self) -> Vec<u8> {
+        /// Width of the shadow edge (penumbra), in grid cells of height change along the sun ray.
+        const PENUMBRA_CELLS: f32 = 0.7;
         let n = self.n;
         let [sx, sy, sz] = self.sun;
         let horiz = sx.hypot(sy);
@@ -620,6 +589,40 @@ fn sun_vector(recipe: &Recipe) -> [f64; 3] {
     [el.cos() * az.sin(), el.cos() * az.cos(), el.sin()]
 }
 
+/// The recipe seed's generator for one component's `stream`.
+fn seeded(recipe: &Recipe, stream: u128) -> Pcg64 {
+    Pcg64::new(u128::from(recipe.seed), stream)
+}
+
+/// Fractal noise over the recipe's terrain from the seed's `stream`: octaves from `largest_m`
+/// down to [`SMALLEST_OCTAVE_CELLS`] grid cells of spacing `cell`, Hurst exponent `hurst`.
+fn fractal(recipe: &Recipe, stream: u128, largest_m: f64, hurst: f64, cell: f64) -> Fbm {
+    let size_m = recipe.terrain.size_m;
+    Fbm::new(&mut seeded(recipe, stream), largest_m, SMALLEST_OCTAVE_CELLS * cell, hurst, size_m)
+}
+
+/// The ground's albedo before craters and boulders: unit-RMS fractal noise around the mean,
+/// scaled by `terrain.albedo_variation`, on the n × n grid.
+fn albedo_map(recipe: &Recipe, n: usize, origin: f64, cell: f64) -> Vec<f32> {
+    /// Wavelength of the largest octave, metres: regolith patches a few metres across.
+    const LARGEST_M: f64 = 4.0;
+    /// Hurst exponent: rougher than the ground, so fine speckle survives.
+    const HURST: f64 = 0.25;
+    /// Albedo never drops below this fraction of the mean (no black holes in the regolith).
+    const FLOOR: f32 = 0.3;
+    let t = &recipe.terrain;
+    let mut albedo =
+        fractal(recipe, STREAM_ALBEDO, LARGEST_M, HURST, cell).fill_grid(n, origin, cell);
+    let (amean, arms) = mean_rms(&albedo, n);
+    let (amean, arms) = (amean as f32, arms.max(1e-12) as f32);
+    let base = t.albedo as f32;
+    let var = t.albedo_variation as f32;
+    albedo.par_iter_mut().for_each(|a| {
+        *a = base * (1.0 + var * (*a - amean) / arms).max(FLOOR);
+    });
+    albedo
+}
+
 /// Mean and RMS (about the mean) of a grid, summed row by row in a fixed order.
 fn mean_rms(v: &[f32], n: usize) -> (f64, f64) {
     let rows: Vec<(f64, f64)> = v
@@ -645,7 +648,10 @@ fn power_law(rng: &mut Pcg64, lo: f64, hi: f64, slope: f64) -> f64 {
 fn sample_craters(recipe: &Recipe) -> Vec<Crater> {
     let c = &recipe.craters;
     let half = recipe.terrain.size_m / 2.0;
-    let mut rng = Pcg64::new(u128::from(recipe.seed), STREAM_CRATERS);
+    /// Freshness of a crater is uniform in this range: 1 is fresh (full depth and rim), lower
+    /// values are degraded, shallower craters.
+    const FRESHNESS_RANGE: (f64, f64) = (0.25, 1.0);
+    let mut rng = seeded(recipe, STREAM_CRATERS);
     (0..c.count)
         .map(|_| {
             let radius_m = power_law(&mut rng, c.min_radius_m, c.max_radius_m, c.slope);
@@ -685,6 +691,8 @@ fn stamp_craters(
     origin: f64,
     cell: f64,
 ) {
+    /// Fresh ejecta and walls are this much brighter than mature regolith (at freshness 1).
+    const FRESH_ALBEDO_BOOST: f64 = 0.25;
     heights.par_chunks_mut(n).zip(albedo.par_chunks_mut(n)).enumerate().for_each(
         |(j, (hrow, arow))| {
             let y = origin + j as f64 * cell;
