@@ -32,11 +32,6 @@ use rayon::prelude::*;
 const TILE: usize = 256;
 /// Rows per tile of an off-diagonal block of the recursion (a tile is about this × [`TILE`]).
 const OFF_DIAGONAL_ROWS: usize = 512;
-/// Ranks up to this use the streaming loop (nalgebra's gemm only switches to `matrixmultiply`
-/// above 5 columns, and its fallback is slower than one fused pass).
-const STREAMING_MAX_RANK: usize = 4;
-/// Columns per parallel chunk of the streaming loop.
-const STREAMING_COLUMNS: usize = 64;
 /// Smaller states run on the calling thread (the pieces are the same, so are the bits).
 const PARALLEL_MIN_N: usize = 256;
 /// matrixmultiply's block of the inner dimension for f64 (`D_KC`, its default).
@@ -54,6 +49,9 @@ pub(crate) fn add_symmetric_rank_k(
     r: usize,
     sign: f64,
 ) {
+    /// Ranks up to this use the streaming loop (nalgebra's gemm only switches to
+    /// `matrixmultiply` above 5 columns, and its fallback is slower than one fused pass).
+    const STREAMING_MAX_RANK: usize = 4;
     if n == 0 || r == 0 || w.len() != n * r {
         return;
     }
@@ -281,6 +279,8 @@ pub(crate) fn gemm_accumulate<SY, SA, SB>(
 /// One pass over all n² entries for a small rank: column j gets `σ Σ_k w[:, k] w[j, k]`, summed
 /// over k in the same order for every entry; columns in parallel chunks.
 fn streaming(data: &mut [f64], ld: usize, Factor { w, n, r }: Factor<'_>, sign: f64) {
+    /// Columns per parallel chunk.
+    const STREAMING_COLUMNS: usize = 64;
     let chunk = |(c, columns): (usize, &mut [f64])| {
         for (dj, column) in columns.chunks_mut(ld).enumerate() {
             let j = c * STREAMING_COLUMNS + dj;

@@ -145,65 +145,78 @@ mod tests {
         ]
     }
 
+    /// Checks an analytic Jacobian (`analytic(r, k)`, entry r, k) against central differences
+    /// at `x`: `diff(x + h e_k, x − h e_k)` is the function's change between the two points
+    /// (angles wrapped), divided by 2h.
+    fn assert_matches_central_differences<const N: usize, const M: usize>(
+        label: &str,
+        x: [f64; N],
+        diff: impl Fn([f64; N], [f64; N]) -> [f64; M],
+        analytic: impl Fn(usize, usize) -> f64,
+    ) {
+        for k in 0..N {
+            let (mut plus, mut minus) = (x, x);
+            plus[k] += FD_STEP;
+            minus[k] -= FD_STEP;
+            for (r, dr) in diff(plus, minus).iter().enumerate() {
+                assert!(
+                    (dr / (2.0 * FD_STEP) - analytic(r, k)).abs() < FD_TOLERANCE,
+                    "{label}[{r},{k}]"
+                );
+            }
+        }
+    }
+
+    fn odometry_from(v: [f64; 3]) -> Odometry {
+        Odometry::new(v[0], v[1], v[2])
+    }
+
     #[test]
     fn motion_jacobians_match_finite_differences() {
         for (pose, odo, _) in cases() {
-            let (f_pose, f_odo) =
-                motion_jacobians(pose_from(pose), Odometry::new(odo[0], odo[1], odo[2]));
-            for k in 0..3 {
-                let (mut plus, mut minus) = (pose, pose);
-                plus[k] += FD_STEP;
-                minus[k] -= FD_STEP;
-                let o = Odometry::new(odo[0], odo[1], odo[2]);
-                let d = pose_diff(motion(pose_from(plus), o), motion(pose_from(minus), o));
-                for (r, dr) in d.iter().enumerate() {
-                    assert!(
-                        (dr / (2.0 * FD_STEP) - f_pose[(r, k)]).abs() < FD_TOLERANCE,
-                        "F_x[{r},{k}]"
-                    );
-                }
-                let (mut plus, mut minus) = (odo, odo);
-                plus[k] += FD_STEP;
-                minus[k] -= FD_STEP;
-                let p = pose_from(pose);
-                let d = pose_diff(
-                    motion(p, Odometry::new(plus[0], plus[1], plus[2])),
-                    motion(p, Odometry::new(minus[0], minus[1], minus[2])),
-                );
-                for (r, dr) in d.iter().enumerate() {
-                    assert!(
-                        (dr / (2.0 * FD_STEP) - f_odo[(r, k)]).abs() < FD_TOLERANCE,
-                        "F_u[{r},{k}]"
-                    );
-                }
-            }
+            let (f_pose, f_odo) = motion_jacobians(pose_from(pose), odometry_from(odo));
+            let o = odometry_from(odo);
+            assert_matches_central_differences(
+                "F_x",
+                pose,
+                |plus, minus| pose_diff(motion(pose_from(plus), o), motion(pose_from(minus), o)),
+                |r, k| f_pose[(r, k)],
+            );
+            let p = pose_from(pose);
+            assert_matches_central_differences(
+                "F_u",
+                odo,
+                |plus, minus| {
+                    pose_diff(motion(p, odometry_from(plus)), motion(p, odometry_from(minus)))
+                },
+                |r, k| f_odo[(r, k)],
+            );
         }
+    }
+
+    /// `a − b` of two points as an array.
+    fn point_diff(a: Vector2<f64>, b: Vector2<f64>) -> [f64; 2] {
+        (a - b).into()
     }
 
     #[test]
     fn observation_jacobians_match_finite_differences() {
         for (pose, _, l) in cases() {
-            let l = Vector2::new(l[0], l[1]);
+            let l = Vector2::from(l);
             let (h_pose, h_l) = observe_jacobians(pose_from(pose), l);
-            for k in 0..3 {
-                let (mut plus, mut minus) = (pose, pose);
-                plus[k] += FD_STEP;
-                minus[k] -= FD_STEP;
-                let d =
-                    (observe(pose_from(plus), l) - observe(pose_from(minus), l)) / (2.0 * FD_STEP);
-                for r in 0..2 {
-                    assert!((d[r] - h_pose[(r, k)]).abs() < FD_TOLERANCE, "H_x[{r},{k}]");
-                }
-            }
-            for k in 0..2 {
-                let mut e = Vector2::zeros();
-                e[k] = FD_STEP;
-                let p = pose_from(pose);
-                let d = (observe(p, l + e) - observe(p, l - e)) / (2.0 * FD_STEP);
-                for r in 0..2 {
-                    assert!((d[r] - h_l[(r, k)]).abs() < FD_TOLERANCE, "H_l[{r},{k}]");
-                }
-            }
+            assert_matches_central_differences(
+                "H_x",
+                pose,
+                |plus, minus| point_diff(observe(pose_from(plus), l), observe(pose_from(minus), l)),
+                |r, k| h_pose[(r, k)],
+            );
+            let p = pose_from(pose);
+            assert_matches_central_differences(
+                "H_l",
+                l.into(),
+                |plus, minus| point_diff(observe(p, plus.into()), observe(p, minus.into())),
+                |r, k| h_l[(r, k)],
+            );
         }
     }
 
@@ -215,26 +228,28 @@ mod tests {
             // Round trip in O(1) numbers: a few ulps.
             assert!((observe(p, landmark_in_world(p, z)) - z).norm() < 1e-12);
             let (g_pose, g_z) = landmark_in_world_jacobians(p, z);
-            for k in 0..3 {
-                let (mut plus, mut minus) = (pose, pose);
-                plus[k] += FD_STEP;
-                minus[k] -= FD_STEP;
-                let d = (landmark_in_world(pose_from(plus), z)
-                    - landmark_in_world(pose_from(minus), z))
-                    / (2.0 * FD_STEP);
-                for r in 0..2 {
-                    assert!((d[r] - g_pose[(r, k)]).abs() < FD_TOLERANCE, "G_x[{r},{k}]");
-                }
-            }
-            for k in 0..2 {
-                let mut e = Vector2::zeros();
-                e[k] = FD_STEP;
-                let d =
-                    (landmark_in_world(p, z + e) - landmark_in_world(p, z - e)) / (2.0 * FD_STEP);
-                for r in 0..2 {
-                    assert!((d[r] - g_z[(r, k)]).abs() < FD_TOLERANCE, "G_z[{r},{k}]");
-                }
-            }
+            assert_matches_central_differences(
+                "G_x",
+                pose,
+                |plus, minus| {
+                    point_diff(
+                        landmark_in_world(pose_from(plus), z),
+                        landmark_in_world(pose_from(minus), z),
+                    )
+                },
+                |r, k| g_pose[(r, k)],
+            );
+            assert_matches_central_differences(
+                "G_z",
+                z.into(),
+                |plus, minus| {
+                    point_diff(
+                        landmark_in_world(p, plus.into()),
+                        landmark_in_world(p, minus.into()),
+                    )
+                },
+                |r, k| g_z[(r, k)],
+            );
         }
     }
 }

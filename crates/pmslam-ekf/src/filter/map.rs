@@ -2,6 +2,15 @@
 
 use super::*;
 
+/// Smallest capacity (in state entries) of the covariance buffer.
+const MIN_CAPACITY: usize = 32;
+/// Leading dimensions that are multiples of this are padded: a power-of-two column stride maps
+/// every column start onto the same cache sets and makes the tiled passes thrash.
+pub(super) const CACHE_ALIAS_STRIDE: usize = 64;
+const CAPACITY_PAD: usize = 8;
+/// States from this size augment on rayon's pool.
+const PARALLEL_AUGMENT_MIN_N: usize = 256;
+
 impl Ekf {
     /// Adds a landmark from its first measurement: `l = world_from_rover * z`, with
     /// `P_lx = G_x P_x·` (the pose rows, so every cross-covariance) and

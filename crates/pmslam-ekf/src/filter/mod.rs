@@ -28,20 +28,6 @@ use std::collections::HashMap;
 pub const POSE_DIM: usize = 3;
 /// Number of state entries per landmark: x, y in the world.
 pub const LANDMARK_DIM: usize = 2;
-/// Smallest capacity (in state entries) of the covariance buffer.
-const MIN_CAPACITY: usize = 32;
-/// Leading dimensions that are multiples of this are padded: a power-of-two column stride maps
-/// every column start onto the same cache sets and makes the tiled passes thrash.
-const CACHE_ALIAS_STRIDE: usize = 64;
-const CAPACITY_PAD: usize = 8;
-/// Frames with `n · m` (state size × known measurements) up to this run the one-pass update
-/// ([`Ekf::update_sequential_small`]): its n × 2m factor (≤ 1 MiB) stays in cache, and the
-/// separate pass over the local rows would cost as much as it saves.
-const SMALL_FRAME: usize = 65_536;
-/// States from this size augment on rayon's pool.
-const PARALLEL_AUGMENT_MIN_N: usize = 256;
-/// Measurements per block of the sequential pass (see `advance_later_rows`).
-const SEQUENTIAL_BLOCK: usize = 32;
 
 /// EKF-SLAM for a planar rover with 2-D ground landmarks.
 ///

@@ -3,6 +3,13 @@
 use super::map::{compact_into, keep_entries};
 use super::*;
 
+/// Frames with `n · m` (state size × known measurements) up to this run the one-pass update
+/// ([`Ekf::update_sequential_small`]): its n × 2m factor (≤ 1 MiB) stays in cache, and the
+/// separate pass over the local rows would cost as much as it saves.
+const SMALL_FRAME: usize = 65_536;
+/// Measurements per block of the sequential pass (see `advance_later_rows`).
+const SEQUENTIAL_BLOCK: usize = 32;
+
 impl Ekf {
     /// [`Ekf::update_sequential`] for small frames (`n · m` up to [`SMALL_FRAME`]): the
     /// recurrence for M and W over all n rows at once, measurement by measurement (W, n × 2m,
@@ -15,10 +22,7 @@ impl Ekf {
     ) -> Result<Vec<(f64, bool)>, EkfError> {
         let n = self.mean.len();
         let ld = self.cov.nrows();
-        // Eq. above: σ W Wᵀ with W scaled by sqrt|s² − 2s|.
-        let joseph_coefficient = gain_scale * gain_scale - 2.0 * gain_scale;
-        let sign = joseph_coefficient.signum();
-        let w_scale = joseph_coefficient.abs().sqrt();
+        let (sign, w_scale) = joseph_factor(gain_scale);
         let mut scratch = std::mem::take(&mut self.scratch);
         scratch.w.resize(LANDMARK_DIM * known.len() * n, 0.0);
         scratch.m.resize(LANDMARK_DIM * n, 0.0);
@@ -29,15 +33,7 @@ impl Ekf {
         let p0 = self.cov.as_slice();
         for (slot, measurement) in known {
             let a = POSE_DIM + LANDMARK_DIM * slot;
-            let pose = Pose2::new(mean[0], mean[1], mean[2]);
-            let landmark = Vector2::new(mean[a], mean[a + 1]);
-            let z_hat = model::observe(pose, landmark);
-            let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
-            let columns = [0, 1, 2, a, a + 1];
-            let h = [
-                [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
-                [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
-            ];
+            let Linearised { z_hat, columns, h } = linearise(&mean, a, a);
             let (m0, m1) = m.split_at_mut(n);
             // M = P₀ Hᵀ from the 5 relevant columns of P₀.
             {
@@ -131,10 +127,7 @@ impl Ekf {
             return self.update_sequential_small(known, gain_scale);
         }
         let ld = self.cov.nrows();
-        // Eq. above: σ W Wᵀ with W scaled by sqrt|s² − 2s|.
-        let joseph_coefficient = gain_scale * gain_scale - 2.0 * gain_scale;
-        let sign = joseph_coefficient.signum();
-        let w_scale = joseph_coefficient.abs().sqrt();
+        let (sign, w_scale) = joseph_factor(gain_scale);
         let mut scratch = std::mem::take(&mut self.scratch);
         // The sequential pass works on the "local" rows: 0..3 the pose, 3 + 2k + t landmark k
         // of `known`. `wr` holds their rows of W (row-major, stride `ldc`), `c` the coefficients
@@ -170,16 +163,8 @@ impl Ekf {
                     let a = POSE_DIM + LANDMARK_DIM * slot;
                     let used = accepted.len();
                     let la = POSE_DIM + LANDMARK_DIM * k;
-                    let pose = Pose2::new(xr[0], xr[1], xr[2]);
-                    let landmark = Vector2::new(xr[la], xr[la + 1]);
-                    let z_hat = model::observe(pose, landmark);
-                    let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
-                    let columns = [0, 1, 2, a, a + 1];
+                    let Linearised { z_hat, columns, h } = linearise(&xr, la, a);
                     let locals = [0, 1, 2, la, la + 1];
-                    let h = [
-                        [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
-                        [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
-                    ];
                     // This measurement's coefficients C_qu = σ (H W_q)ᵀ into columns 2·used, 2·used + 1
                     // (kept only if it is accepted).
                     let (c0, c1) = c[2 * used * ldc..(2 * used + 2) * ldc].split_at_mut(ldc);
@@ -378,6 +363,36 @@ fn advance_later_rows(
             w_row[2 * u + 1] = w_scale * ((m1 - first * acc.l10) * acc.inv_l11);
         }
     }
+}
+
+/// The Joseph form as `P + σ W Wᵀ` for gain scale s (crate docs, "The covariance update"):
+/// the sign σ of `s² − 2s` and the scale `sqrt|s² − 2s|` of W.
+fn joseph_factor(gain_scale: f64) -> (f64, f64) {
+    let joseph_coefficient = gain_scale * gain_scale - 2.0 * gain_scale;
+    (joseph_coefficient.signum(), joseph_coefficient.abs().sqrt())
+}
+
+/// A measurement linearised at an estimate: the predicted point, the five state columns its
+/// Jacobian touches (the pose and the landmark's two) and its two rows over those columns.
+struct Linearised {
+    z_hat: Vector2<f64>,
+    columns: [usize; 5],
+    h: [[f64; 5]; 2],
+}
+
+/// Linearises the observation of the landmark at entries `at`, `at + 1` of `x` (the pose at
+/// its head) whose state columns start at `column`.
+#[inline]
+fn linearise(x: &[f64], at: usize, column: usize) -> Linearised {
+    let pose = Pose2::new(x[0], x[1], x[2]);
+    let landmark = Vector2::new(x[at], x[at + 1]);
+    let z_hat = model::observe(pose, landmark);
+    let (h_pose, h_l) = model::observe_jacobians(pose, landmark);
+    let h = [
+        [h_pose[(0, 0)], h_pose[(0, 1)], h_pose[(0, 2)], h_l[(0, 0)], h_l[(0, 1)]],
+        [h_pose[(1, 0)], h_pose[(1, 1)], h_pose[(1, 2)], h_l[(1, 0)], h_l[(1, 1)]],
+    ];
+    Linearised { z_hat, columns: [0, 1, 2, column, column + 1], h }
 }
 
 /// `[f(x₀), …, f(x₄)]`, spelled out (`<[T; 5]>::map` was not inlined in the hot loops).

@@ -1,3 +1,4 @@
+use super::map::CACHE_ALIAS_STRIDE;
 use super::*;
 
 #[test]
