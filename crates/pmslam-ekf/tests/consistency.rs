@@ -11,12 +11,15 @@
     reason = "test helpers outside #[test] functions may unwrap"
 )]
 
-use nalgebra::{Matrix2, Vector2, Vector3};
-use pmslam_ekf::model::{motion, observe, wrap_angle};
+mod common;
+
+use common::{nees, noisy_odometry, pose_error};
+use nalgebra::{Matrix2, Vector2};
+use pmslam_ekf::model::{motion, observe};
 use pmslam_ekf::stats::mean_chi_square_bounds;
 use pmslam_ekf::{Ekf, EkfConfig, Measurement, Odometry, OdometryNoise, Pose2};
 use rand::{Rng, SeedableRng};
-use rand_distr::{Distribution, Normal, StandardNormal};
+use rand_distr::{Normal, StandardNormal};
 use rand_pcg::Pcg64;
 use std::f64::consts::{PI, TAU};
 use std::fmt::Write as _;
@@ -128,13 +131,7 @@ fn simulate(run_seed: u64, filter_r_scale: f64, gate_nis: Option<f64>) -> Tally 
         let mut ekf = Ekf::new(config, start, [[0.0; 3]; 3]).unwrap();
         for step in 0..STEPS {
             // The truth follows the command plus noise from the filter's own model.
-            let sigma_u = noise.covariance(command);
-            let actual = Odometry::new(
-                command.forward_m + sigma_u[(0, 0)].sqrt() * unit.sample(&mut rng),
-                command.left_m + sigma_u[(1, 1)].sqrt() * unit.sample(&mut rng),
-                command.turn_rad + sigma_u[(2, 2)].sqrt() * unit.sample(&mut rng),
-            );
-            truth = motion(truth, actual);
+            truth = motion(truth, noisy_odometry(&mut rng, &unit, &noise, command));
             let mut measurements = Vec::new();
             for (id, &l) in landmarks.iter().enumerate() {
                 let p_true = observe(truth, l);
@@ -156,15 +153,9 @@ fn simulate(run_seed: u64, filter_r_scale: f64, gate_nis: Option<f64>) -> Tally 
             tally.measurements += report.nis_count;
             tally.rejected += report.rejected;
 
-            let estimate = ekf.world_from_rover();
-            let error = Vector3::new(
-                truth.x_m - estimate.x_m,
-                truth.y_m - estimate.y_m,
-                wrap_angle(truth.heading_rad - estimate.heading_rad),
-            );
+            let error = pose_error(truth, ekf.world_from_rover());
             let p = ekf.pose_covariance();
-            let nees = (error.transpose() * p.try_inverse().unwrap() * error)[(0, 0)];
-            tally.nees_sum[step] += nees;
+            tally.nees_sum[step] += nees(&error, &p);
             if run == 0 {
                 tally.run0.push((
                     [error.x, error.y, error.z],

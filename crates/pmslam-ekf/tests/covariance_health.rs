@@ -7,11 +7,14 @@
     reason = "test helpers outside #[test] functions may unwrap"
 )]
 
+mod common;
+
+use common::{nees, noisy_measurement, noisy_odometry, pose_error};
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use pmslam_ekf::model::{motion, observe};
 use pmslam_ekf::{Ekf, EkfConfig, Measurement, MeasurementStatus, Odometry, Pose2, PrunePolicy};
 use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::Normal;
 use rand_pcg::Pcg64;
 use std::f64::consts::TAU;
 
@@ -32,6 +35,39 @@ fn landmarks() -> Vec<Vector2<f64>> {
         .collect()
 }
 
+/// Where both long runs start: on their 5 m circle, heading along it (counter-clockwise).
+const START: Pose2 = Pose2::new(5.0, 0.0, TAU / 4.0);
+/// Their command: once round the 5 m circle in 100 steps.
+const COMMAND: Odometry = Odometry::new(TAU * 5.0 / 100.0, 0.0, TAU / 100.0);
+
+/// A frame of the long runs: every landmark within 12 m and ahead of the rover (5 or 6 of the
+/// 12 per step), each coordinate with one draw of `noise`.
+fn frame(
+    map: &[Vector2<f64>],
+    truth: Pose2,
+    noise: &Normal<f64>,
+    rng: &mut Pcg64,
+) -> Vec<Measurement> {
+    let r = [[SIGMA_M * SIGMA_M, 0.0], [0.0, SIGMA_M * SIGMA_M]];
+    map.iter()
+        .enumerate()
+        .filter_map(|(id, &l)| {
+            let p = observe(truth, l);
+            (p.norm() < 12.0 && p.x > 0.0).then(|| noisy_measurement(id as u64, p, noise, rng, r))
+        })
+        .collect()
+}
+
+/// The deliberately sub-optimal update, half the optimal gain, then the new landmarks added.
+fn update_at_half_gain(ekf: &mut Ekf, measurements: &[Measurement]) {
+    let report = ekf.update_frame_with_gain_scale(measurements, 0.5).unwrap();
+    for (m, outcome) in measurements.iter().zip(&report.outcomes) {
+        if outcome.status == MeasurementStatus::Unknown {
+            ekf.augment(m).unwrap();
+        }
+    }
+}
+
 fn max_asymmetry(p: &DMatrix<f64>) -> f64 {
     let mut worst = 0.0f64;
     for j in 0..p.ncols() {
@@ -47,42 +83,16 @@ fn sub_optimal_gain_keeps_covariance_symmetric_and_psd_for_10000_steps() {
     let mut rng = Pcg64::seed_from_u64(0x10_000);
     let noise = Normal::new(0.0, SIGMA_M).unwrap();
     let map = landmarks();
-    let r = [[SIGMA_M * SIGMA_M, 0.0], [0.0, SIGMA_M * SIGMA_M]];
-    let mut ekf = Ekf::new(
-        EkfConfig { gate_nis: None, ..EkfConfig::default() },
-        Pose2::new(5.0, 0.0, TAU / 4.0),
-        [[0.0; 3]; 3],
-    )
-    .unwrap();
-    let command = Odometry::new(TAU * 5.0 / 100.0, 0.0, TAU / 100.0);
-    let mut truth = Pose2::new(5.0, 0.0, TAU / 4.0);
+    let mut ekf =
+        Ekf::new(EkfConfig { gate_nis: None, ..EkfConfig::default() }, START, [[0.0; 3]; 3])
+            .unwrap();
+    let mut truth = START;
     let (mut worst_asymmetry, mut worst_eigen_ratio) = (0.0f64, f64::INFINITY);
     for step in 0..STEPS {
-        truth = motion(truth, command);
-        ekf.predict(command).unwrap();
-        let measurements: Vec<Measurement> = map
-            .iter()
-            .enumerate()
-            .filter_map(|(id, &l)| {
-                let p = observe(truth, l);
-                // Everything within 12 m and ahead of the rover: 5 or 6 of the 12 per step.
-                (p.norm() < 12.0 && p.x > 0.0).then(|| Measurement {
-                    id: id as u64,
-                    p_landmark_in_rover: [
-                        p.x + noise.sample(&mut rng),
-                        p.y + noise.sample(&mut rng),
-                    ],
-                    covariance: r,
-                })
-            })
-            .collect();
+        truth = motion(truth, COMMAND);
+        ekf.predict(COMMAND).unwrap();
         // Half the optimal gain on every update.
-        let report = ekf.update_frame_with_gain_scale(&measurements, 0.5).unwrap();
-        for (m, outcome) in measurements.iter().zip(&report.outcomes) {
-            if outcome.status == MeasurementStatus::Unknown {
-                ekf.augment(m).unwrap();
-            }
-        }
+        update_at_half_gain(&mut ekf, &frame(&map, truth, &noise, &mut rng));
         let p = ekf.covariance().clone_owned();
         assert!(p.iter().all(|v| v.is_finite()), "non-finite covariance at step {step}");
         let asymmetry = max_asymmetry(&p);
@@ -112,57 +122,23 @@ fn sub_optimal_gain_covariance_is_the_true_error_covariance() {
     // a 3-dof NEES averaged over 200 runs has a 95 % interval [2.54, 3.50] per step, and the
     // time-mean over steps is tighter still, so [2.5, 3.5] is a conservative bound.
     let map = landmarks();
-    let r = [[SIGMA_M * SIGMA_M, 0.0], [0.0, SIGMA_M * SIGMA_M]];
     let config = EkfConfig { gate_nis: None, ..EkfConfig::default() };
     let noise_model = config.odometry_noise;
-    let command = Odometry::new(TAU * 5.0 / 100.0, 0.0, TAU / 100.0);
     let unit = Normal::new(0.0, 1.0).unwrap();
+    let measurement_noise = Normal::new(0.0, SIGMA_M).unwrap();
     let (runs, steps, tail) = (200, 300, 100);
     let mut nees_sum = 0.0;
     for run in 0..runs {
         let mut rng = Pcg64::seed_from_u64(0xBAD_6A1 + run);
-        let start = Pose2::new(5.0, 0.0, TAU / 4.0);
-        let mut truth = start;
-        let mut ekf = Ekf::new(config, start, [[0.0; 3]; 3]).unwrap();
+        let mut truth = START;
+        let mut ekf = Ekf::new(config, START, [[0.0; 3]; 3]).unwrap();
         for step in 0..steps {
-            let s = noise_model.covariance(command);
-            let actual = Odometry::new(
-                command.forward_m + s[(0, 0)].sqrt() * unit.sample(&mut rng),
-                command.left_m + s[(1, 1)].sqrt() * unit.sample(&mut rng),
-                command.turn_rad + s[(2, 2)].sqrt() * unit.sample(&mut rng),
-            );
-            truth = motion(truth, actual);
-            ekf.predict(command).unwrap();
-            let ms: Vec<Measurement> = map
-                .iter()
-                .enumerate()
-                .filter_map(|(id, &l)| {
-                    let p = observe(truth, l);
-                    (p.norm() < 12.0 && p.x > 0.0).then(|| Measurement {
-                        id: id as u64,
-                        p_landmark_in_rover: [
-                            p.x + SIGMA_M * unit.sample(&mut rng),
-                            p.y + SIGMA_M * unit.sample(&mut rng),
-                        ],
-                        covariance: r,
-                    })
-                })
-                .collect();
-            let report = ekf.update_frame_with_gain_scale(&ms, 0.5).unwrap();
-            for (m, o) in ms.iter().zip(&report.outcomes) {
-                if o.status == MeasurementStatus::Unknown {
-                    ekf.augment(m).unwrap();
-                }
-            }
+            truth = motion(truth, noisy_odometry(&mut rng, &unit, &noise_model, COMMAND));
+            ekf.predict(COMMAND).unwrap();
+            update_at_half_gain(&mut ekf, &frame(&map, truth, &measurement_noise, &mut rng));
             if step >= steps - tail {
-                let est = ekf.world_from_rover();
-                let e = nalgebra::Vector3::new(
-                    truth.x_m - est.x_m,
-                    truth.y_m - est.y_m,
-                    pmslam_ekf::model::wrap_angle(truth.heading_rad - est.heading_rad),
-                );
-                nees_sum +=
-                    (e.transpose() * ekf.pose_covariance().try_inverse().unwrap() * e)[(0, 0)];
+                let error = pose_error(truth, ekf.world_from_rover());
+                nees_sum += nees(&error, &ekf.pose_covariance());
             }
         }
     }

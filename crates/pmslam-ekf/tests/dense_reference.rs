@@ -92,28 +92,30 @@ fn no_gate() -> EkfConfig {
     EkfConfig { gate_nis: None, ..EkfConfig::default() }
 }
 
-/// Sequential dense Joseph updates with gain `scale · P Hᵀ S⁻¹`.
+/// Sequential dense Joseph updates with gain `scale · P Hᵀ S⁻¹` from the case's state: the
+/// mean and covariance after `measurements`, in order.
 fn dense_update(
-    mean: &mut DVector<f64>,
-    cov: &mut DMatrix<f64>,
-    slot_of: &dyn Fn(u64) -> usize,
+    case: &Case,
     measurements: &[Measurement],
     scale: f64,
-) {
+) -> (DVector<f64>, DMatrix<f64>) {
+    let mut mean = DVector::from_vec(case.mean.clone());
+    let mut cov = case.cov.clone();
     let n = mean.len();
     for m in measurements {
-        let k = slot_of(m.id);
-        let (z_hat, h) = observe_dense(mean, k);
+        let k = case.ids.iter().position(|&x| x == m.id).unwrap();
+        let (z_hat, h) = observe_dense(&mean, k);
         let r = DMatrix::from_fn(2, 2, |i, j| m.covariance[i][j]);
-        let s = &h * &*cov * h.transpose() + &r;
+        let s = &h * &cov * h.transpose() + &r;
         let s_inv = s.try_inverse().unwrap();
-        let gain = &*cov * h.transpose() * s_inv * scale;
+        let gain = &cov * h.transpose() * s_inv * scale;
         let z = DVector::from_vec(m.p_landmark_in_rover.to_vec());
-        *mean += &gain * (z - z_hat);
+        mean += &gain * (z - z_hat);
         mean[2] = wrap(mean[2]);
         let i_kh = DMatrix::identity(n, n) - &gain * &h;
-        *cov = &i_kh * &*cov * i_kh.transpose() + &gain * r * gain.transpose();
+        cov = &i_kh * &cov * i_kh.transpose() + &gain * r * gain.transpose();
     }
+    (mean, cov)
 }
 
 fn measurements_for(rng: &mut Pcg64, case: &Case, slots: &[usize]) -> Vec<Measurement> {
@@ -128,6 +130,17 @@ fn measurements_for(rng: &mut Pcg64, case: &Case, slots: &[usize]) -> Vec<Measur
             }
         })
         .collect()
+}
+
+/// Measurements of `measured` of the case's landmarks, random ones in a random order (a
+/// deterministic shuffle, so that the update order is not the state order).
+fn shuffled_frame(rng: &mut Pcg64, case: &Case, measured: usize) -> Vec<Measurement> {
+    let mut slots: Vec<usize> = (0..case.ids.len()).collect();
+    for i in (1..slots.len()).rev() {
+        slots.swap(i, rng.random_range(0..=i));
+    }
+    slots.truncate(measured);
+    measurements_for(rng, case, &slots)
 }
 
 #[test]
@@ -157,22 +170,12 @@ fn frame_update_matches_dense_joseph_reference() {
     .enumerate()
     {
         let case = random_case(&mut rng, landmarks);
-        let mut slots: Vec<usize> = (0..landmarks).collect();
-        // A deterministic shuffle so that the update order is not the state order.
-        for i in (1..slots.len()).rev() {
-            slots.swap(i, rng.random_range(0..=i));
-        }
-        slots.truncate(measured);
-        let ms = measurements_for(&mut rng, &case, &slots);
+        let ms = shuffled_frame(&mut rng, &case, measured);
         let mut ekf = Ekf::from_state(no_gate(), &case.mean, &case.cov, &case.ids).unwrap();
         let report = ekf.update_frame_with_gain_scale(&ms, scale).unwrap();
         assert_eq!(report.accepted, measured);
 
-        let mut mean = DVector::from_vec(case.mean.clone());
-        let mut cov = case.cov.clone();
-        let ids = case.ids.clone();
-        let slot_of = move |id: u64| ids.iter().position(|&x| x == id).unwrap();
-        dense_update(&mut mean, &mut cov, &slot_of, &ms, scale);
+        let (mean, cov) = dense_update(&case, &ms, scale);
         assert_close(
             &format!("trial {trial} ({landmarks} landmarks, {measured} measured, gain x{scale})"),
             &ekf,
@@ -189,9 +192,7 @@ fn single_update_matches_dense_joseph_reference() {
     let ms = measurements_for(&mut rng, &case, &[4]);
     let mut ekf = Ekf::from_state(no_gate(), &case.mean, &case.cov, &case.ids).unwrap();
     let outcome = ekf.update(&ms[0]).unwrap();
-    let mut mean = DVector::from_vec(case.mean.clone());
-    let mut cov = case.cov.clone();
-    dense_update(&mut mean, &mut cov, &|_| 4, &ms, 1.0);
+    let (mean, cov) = dense_update(&case, &ms, 1.0);
     assert_close("single update", &ekf, &mean, &cov);
     assert!(outcome.nis.unwrap() > 0.0);
 }
@@ -291,12 +292,7 @@ fn gated_frame_matches_dense_reference_on_its_accepted_measurements() {
         [(200, 70, 400.0), (150, 100, 1500.0), (60, 45, 150.0), (200, 70, 40.0), (260, 140, 1500.0)]
     {
         let case = random_case(&mut rng, landmarks);
-        let mut slots: Vec<usize> = (0..landmarks).collect();
-        for i in (1..slots.len()).rev() {
-            slots.swap(i, rng.random_range(0..=i));
-        }
-        slots.truncate(measured);
-        let ms = measurements_for(&mut rng, &case, &slots);
+        let ms = shuffled_frame(&mut rng, &case, measured);
         let config = EkfConfig { gate_nis: Some(gate), ..EkfConfig::default() };
         let mut ekf = Ekf::from_state(config, &case.mean, &case.cov, &case.ids).unwrap();
         let report = ekf.update_frame(&ms).unwrap();
@@ -308,11 +304,7 @@ fn gated_frame_matches_dense_reference_on_its_accepted_measurements() {
             .collect();
         eprintln!("{landmarks} landmarks, gate {gate}: {} of {measured} accepted", kept.len());
         assert!(report.rejected > 0 && report.accepted > 0);
-        let mut mean = DVector::from_vec(case.mean.clone());
-        let mut cov = case.cov.clone();
-        let ids = case.ids.clone();
-        let slot_of = move |id: u64| ids.iter().position(|&x| x == id).unwrap();
-        dense_update(&mut mean, &mut cov, &slot_of, &kept, 1.0);
+        let (mean, cov) = dense_update(&case, &kept, 1.0);
         assert_close(&format!("gated ({landmarks} landmarks, gate {gate})"), &ekf, &mean, &cov);
     }
 }

@@ -7,11 +7,14 @@
     reason = "test helpers outside #[test] functions may unwrap"
 )]
 
+mod common;
+
+use common::noisy_measurement;
 use nalgebra::Vector2;
 use pmslam_ekf::model::{motion, observe};
 use pmslam_ekf::{Ekf, EkfConfig, FrameReport, Measurement, Odometry, Pose2};
 use rand::{Rng, SeedableRng};
-use rand_distr::{Distribution, Normal};
+use rand_distr::Normal;
 use rand_pcg::Pcg64;
 
 const LANDMARKS: usize = 450;
@@ -46,17 +49,7 @@ fn run() -> Outcome {
         let seen = if frame == 0 { LANDMARKS - 40 } else { 320 };
         let first = if frame == 0 { 0 } else { (frame * 37) % 40 };
         let measurements: Vec<Measurement> = (first..first + seen)
-            .map(|k| {
-                let z = observe(truth, world[k]);
-                Measurement {
-                    id: k as u64,
-                    p_landmark_in_rover: [
-                        z.x + noise.sample(&mut rng),
-                        z.y + noise.sample(&mut rng),
-                    ],
-                    covariance: r,
-                }
-            })
+            .map(|k| noisy_measurement(k as u64, observe(truth, world[k]), &noise, &mut rng, r))
             .collect();
         reports.push(ekf.step(command, &measurements).unwrap());
     }
