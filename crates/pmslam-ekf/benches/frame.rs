@@ -21,7 +21,8 @@
 
 mod common;
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, BenchmarkId, Criterion, Throughput, criterion_group};
 use pmslam_ekf::{Ekf, Measurement};
 use std::hint::black_box;
 use std::time::Duration;
@@ -45,34 +46,52 @@ fn setup_with(landmarks: usize, per_frame: usize) -> (Ekf, Vec<Measurement>) {
     (ekf, frame)
 }
 
-fn frame(c: &mut Criterion) {
-    let mut group = c.benchmark_group("update_frame");
+/// A benchmark group of `samples` samples after 1 s of warm-up, measuring for `seconds`.
+fn group<'a>(
+    c: &'a mut Criterion,
+    name: &str,
+    samples: usize,
+    seconds: u64,
+) -> BenchmarkGroup<'a, WallTime> {
+    let mut group = c.benchmark_group(name);
     group
-        .sample_size(20)
+        .sample_size(samples)
         .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(4));
-    for &landmarks in &MAP_SIZES {
-        let (mut ekf, measurements) = setup(landmarks);
-        // The covariance shrinks a little with every repetition of the same frame, but the cost
-        // does not depend on the values: every iteration does the full work (no gate).
-        group.bench_with_input(BenchmarkId::from_parameter(landmarks), &measurements, |b, ms| {
-            b.iter(|| {
-                let report = ekf.update_frame(black_box(ms)).unwrap_or_else(|e| panic!("{e}"));
-                assert_eq!(report.accepted, MEASUREMENTS_PER_FRAME);
-                report.nis_sum
-            })
-        });
-    }
-    group.finish();
+        .measurement_time(Duration::from_secs(seconds));
+    group
+}
 
-    let mut group = c.benchmark_group("update_x20");
-    group
-        .sample_size(10)
-        .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(6));
+/// Benchmarks `Ekf::update_frame` on a filter with `landmarks` landmarks and a frame of
+/// `per_frame` known measurements, all of which it must accept. The covariance shrinks a little
+/// with every repetition of the same frame, but the cost does not depend on the values: every
+/// iteration does the full work (no gate).
+fn bench_update_frame(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    id: BenchmarkId,
+    (landmarks, per_frame): (usize, usize),
+) {
+    let (mut ekf, measurements) = setup_with(landmarks, per_frame);
+    group.bench_with_input(id, &measurements, |b, ms| {
+        b.iter(|| {
+            let report = ekf.update_frame(black_box(ms)).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(report.accepted, per_frame);
+            report.nis_sum
+        })
+    });
+}
+
+fn frame(c: &mut Criterion) {
+    let mut update_frame = group(c, "update_frame", 20, 4);
+    for &landmarks in &MAP_SIZES {
+        let id = BenchmarkId::from_parameter(landmarks);
+        bench_update_frame(&mut update_frame, id, (landmarks, MEASUREMENTS_PER_FRAME));
+    }
+    update_frame.finish();
+
+    let mut update_x20 = group(c, "update_x20", 10, 6);
     let landmarks = 1000;
     let (mut ekf, measurements) = setup(landmarks);
-    group.bench_with_input(BenchmarkId::from_parameter(landmarks), &measurements, |b, ms| {
+    update_x20.bench_with_input(BenchmarkId::from_parameter(landmarks), &measurements, |b, ms| {
         b.iter(|| {
             let mut total = 0.0;
             for m in ms {
@@ -82,44 +101,26 @@ fn frame(c: &mut Criterion) {
             total
         })
     });
-    group.finish();
+    update_x20.finish();
 
-    let mut group = c.benchmark_group("update_frame_large");
-    group
-        .sample_size(10)
-        .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(10));
+    let mut update_frame_large = group(c, "update_frame_large", 10, 10);
     let (landmarks, per_frame) = LARGE;
-    let (mut ekf, measurements) = setup_with(landmarks, per_frame);
-    group.bench_with_input(
-        BenchmarkId::from_parameter(format!("{landmarks}x{per_frame}")),
-        &measurements,
-        |b, ms| {
-            b.iter(|| {
-                let report = ekf.update_frame(black_box(ms)).unwrap_or_else(|e| panic!("{e}"));
-                assert_eq!(report.accepted, per_frame);
-                report.nis_sum
-            })
-        },
-    );
-    group.finish();
+    let id = BenchmarkId::from_parameter(format!("{landmarks}x{per_frame}"));
+    bench_update_frame(&mut update_frame_large, id, LARGE);
+    update_frame_large.finish();
 
     let n = 3 + 2 * 1000;
     let source = vec![1.0f64; n * n];
     let mut destination = vec![0.0f64; n * n];
-    let mut group = c.benchmark_group("copy_covariance");
-    group
-        .sample_size(20)
-        .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(3));
-    group.throughput(Throughput::Bytes((n * n * std::mem::size_of::<f64>()) as u64));
-    group.bench_function(BenchmarkId::from_parameter(1000), |b| {
+    let mut copy_covariance = group(c, "copy_covariance", 20, 3);
+    copy_covariance.throughput(Throughput::Bytes((n * n * std::mem::size_of::<f64>()) as u64));
+    copy_covariance.bench_function(BenchmarkId::from_parameter(1000), |b| {
         b.iter(|| {
             destination.copy_from_slice(black_box(&source));
             destination[n]
         })
     });
-    group.finish();
+    copy_covariance.finish();
 }
 
 criterion_group!(benches, frame);
