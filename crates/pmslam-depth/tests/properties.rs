@@ -8,6 +8,7 @@
 
 use pmslam_depth::{Camera, CameraParams, DepthError, Intrinsics};
 use proptest::prelude::*;
+use std::ops::RangeInclusive;
 
 /// The round-trip tolerance, px. Rounding alone is ~1e-10 px (angles carry ~1e-16 rad,
 /// times f <= 2e5 px for the narrowest field of view drawn here).
@@ -67,19 +68,27 @@ fn ground_seeing_camera() -> impl Strategy<Value = CameraParams> {
     })
 }
 
+/// A camera from `cameras` and a pixel of it, `(params, u, v)`, at fractions of the image drawn
+/// from [0, 1] across and from `rows` down: pixel centres span [0, U - 1] x [0, V - 1].
+fn camera_and_pixel(
+    cameras: impl Strategy<Value = CameraParams>,
+    rows: RangeInclusive<f64>,
+) -> impl Strategy<Value = (CameraParams, f64, f64)> {
+    (cameras, 0.0..=1.0f64, rows).prop_map(|(params, fu, fv)| {
+        let u = fu * f64::from(params.width_px - 1);
+        let v = fv * f64::from(params.height_px - 1);
+        (params, u, v)
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(2000))]
 
     #[test]
     fn pixel_to_ground_to_pixel_returns_the_pixel(
-        params in any_camera(),
-        fu in 0.0..=1.0f64,
-        fv in 0.0..=1.0f64,
+        (params, u, v) in camera_and_pixel(any_camera(), 0.0..=1.0),
     ) {
         let camera = Camera::new(params).unwrap();
-        // Pixel centres span [0, U - 1] x [0, V - 1].
-        let u = fu * f64::from(params.width_px - 1);
-        let v = fv * f64::from(params.height_px - 1);
         let level = params.roll_deg == 0.0;
         let descent = camera.ray_in_rover(u, v).unwrap().direction_in_rover.z;
         match camera.pixel_to_ground(u, v) {
@@ -104,12 +113,9 @@ proptest! {
 
     #[test]
     fn ground_to_pixel_to_ground_returns_the_point(
-        params in ground_seeing_camera(),
-        fu in 0.0..=1.0f64,
-        fv in 0.5..=1.0f64,
+        (params, u, v) in camera_and_pixel(ground_seeing_camera(), 0.5..=1.0),
     ) {
         let camera = Camera::new(params).unwrap();
-        let (u, v) = (fu * f64::from(params.width_px - 1), fv * f64::from(params.height_px - 1));
         prop_assume!(camera.pixel_to_ground(u, v).is_ok());
         let ground = camera.pixel_to_ground(u, v).unwrap();
         let [pu, pv] = camera.ground_to_pixel(&ground).unwrap();
@@ -121,14 +127,11 @@ proptest! {
 
     #[test]
     fn jacobians_are_inverse_and_covariance_is_symmetric_psd(
-        params in ground_seeing_camera(),
-        fu in 0.0..=1.0f64,
-        fv in 0.5..=1.0f64,
+        (params, u, v) in camera_and_pixel(ground_seeing_camera(), 0.5..=1.0),
         sigma_u in 0.0..5.0f64,
         sigma_v in 0.0..5.0f64,
     ) {
         let camera = Camera::new(params).unwrap();
-        let (u, v) = (fu * f64::from(params.width_px - 1), fv * f64::from(params.height_px - 1));
         prop_assume!(camera.pixel_to_ground(u, v).is_ok());
         let pixel_cov = nalgebra::Matrix2::new(sigma_u * sigma_u, 0.0, 0.0, sigma_v * sigma_v);
         let measurement = camera.measure(u, v, &pixel_cov).unwrap();
