@@ -194,29 +194,37 @@ mod tests {
         }
     }
 
-    /// `a − b` of two points as an array.
-    fn point_diff(a: Vector2<f64>, b: Vector2<f64>) -> [f64; 2] {
-        (a - b).into()
+    /// Checks both Jacobians of a point model `f(pose, point)` (`observe`,
+    /// `landmark_in_world`) at `pose`, `point` against central differences: `d_pose` (2x3,
+    /// named `names[0]`) and `d_point` (2x2, named `names[1]`).
+    fn assert_point_model_jacobians(
+        names: [&str; 2],
+        f: fn(Pose2, Vector2<f64>) -> Vector2<f64>,
+        (pose, point): ([f64; 3], Vector2<f64>),
+        (d_pose, d_point): (Matrix2x3<f64>, Matrix2<f64>),
+    ) {
+        let diff = |a: Vector2<f64>, b: Vector2<f64>| -> [f64; 2] { (a - b).into() };
+        assert_matches_central_differences(
+            names[0],
+            pose,
+            |plus, minus| diff(f(pose_from(plus), point), f(pose_from(minus), point)),
+            |r, k| d_pose[(r, k)],
+        );
+        let p = pose_from(pose);
+        assert_matches_central_differences(
+            names[1],
+            point.into(),
+            |plus, minus| diff(f(p, plus.into()), f(p, minus.into())),
+            |r, k| d_point[(r, k)],
+        );
     }
 
     #[test]
     fn observation_jacobians_match_finite_differences() {
         for (pose, _, l) in cases() {
             let l = Vector2::from(l);
-            let (h_pose, h_l) = observe_jacobians(pose_from(pose), l);
-            assert_matches_central_differences(
-                "H_x",
-                pose,
-                |plus, minus| point_diff(observe(pose_from(plus), l), observe(pose_from(minus), l)),
-                |r, k| h_pose[(r, k)],
-            );
-            let p = pose_from(pose);
-            assert_matches_central_differences(
-                "H_l",
-                l.into(),
-                |plus, minus| point_diff(observe(p, plus.into()), observe(p, minus.into())),
-                |r, k| h_l[(r, k)],
-            );
+            let jacobians = observe_jacobians(pose_from(pose), l);
+            assert_point_model_jacobians(["H_x", "H_l"], observe, (pose, l), jacobians);
         }
     }
 
@@ -227,29 +235,8 @@ mod tests {
             let p = pose_from(pose);
             // Round trip in O(1) numbers: a few ulps.
             assert!((observe(p, landmark_in_world(p, z)) - z).norm() < 1e-12);
-            let (g_pose, g_z) = landmark_in_world_jacobians(p, z);
-            assert_matches_central_differences(
-                "G_x",
-                pose,
-                |plus, minus| {
-                    point_diff(
-                        landmark_in_world(pose_from(plus), z),
-                        landmark_in_world(pose_from(minus), z),
-                    )
-                },
-                |r, k| g_pose[(r, k)],
-            );
-            assert_matches_central_differences(
-                "G_z",
-                z.into(),
-                |plus, minus| {
-                    point_diff(
-                        landmark_in_world(p, plus.into()),
-                        landmark_in_world(p, minus.into()),
-                    )
-                },
-                |r, k| g_z[(r, k)],
-            );
+            let jacobians = landmark_in_world_jacobians(p, z);
+            assert_point_model_jacobians(["G_x", "G_z"], landmark_in_world, (pose, z), jacobians);
         }
     }
 }
