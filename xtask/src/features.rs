@@ -8,6 +8,7 @@
 //! `--linear-scale` (Bay's linear sub-scale interpolation instead of log-log).
 
 use std::path::PathBuf;
+use std::str::FromStr;
 
 use anyhow::{Context, bail};
 use pmslam::config::{FeatureKind, FeaturesConfig};
@@ -33,6 +34,20 @@ fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> anyhow::R
     it.next().map(String::as_str).with_context(|| format!("{flag} needs a value\n{USAGE}"))
 }
 
+/// The value after `flag` read as a `T`; `what` names the kind of value (`number`, `count`) in
+/// the error.
+fn parsed<'a, T: FromStr>(
+    it: &mut impl Iterator<Item = &'a String>,
+    flag: &str,
+    what: &str,
+) -> anyhow::Result<T>
+where
+    T::Err: std::error::Error + Send + Sync + 'static,
+{
+    let v = value(it, flag)?;
+    v.parse().with_context(|| format!("{flag}: not a {what}: {v}"))
+}
+
 fn parse(args: &[String]) -> anyhow::Result<Args> {
     let mut images = Vec::new();
     let mut out = None;
@@ -43,26 +58,10 @@ fn parse(args: &[String]) -> anyhow::Result<Args> {
         match arg.as_str() {
             "--detector" => detector = Some(value(&mut it, arg)?.to_owned()),
             "--out" => out = Some(PathBuf::from(value(&mut it, arg)?)),
-            "--threshold" => {
-                let v = value(&mut it, arg)?;
-                params.hessian.threshold =
-                    v.parse().with_context(|| format!("--threshold: not a number: {v}"))?;
-            }
-            "--max-points" => {
-                let v = value(&mut it, arg)?;
-                params.hessian.max_points =
-                    Some(v.parse().with_context(|| format!("--max-points: not a count: {v}"))?);
-            }
-            "--octaves" => {
-                let v = value(&mut it, arg)?;
-                params.hessian.octaves =
-                    v.parse().with_context(|| format!("--octaves: not a count: {v}"))?;
-            }
-            "--initial-step" => {
-                let v = value(&mut it, arg)?;
-                params.hessian.initial_step =
-                    v.parse().with_context(|| format!("--initial-step: not a count: {v}"))?;
-            }
+            "--threshold" => params.hessian.threshold = parsed(&mut it, arg, "number")?,
+            "--max-points" => params.hessian.max_points = Some(parsed(&mut it, arg, "count")?),
+            "--octaves" => params.hessian.octaves = parsed(&mut it, arg, "count")?,
+            "--initial-step" => params.hessian.initial_step = parsed(&mut it, arg, "count")?,
             "--upright" => params.descriptor.upright = true,
             "--linear-scale" => params.hessian.scale_interpolation = ScaleInterpolation::Linear,
             "-h" | "--help" => bail!("{USAGE}"),
