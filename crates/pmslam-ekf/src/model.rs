@@ -145,65 +145,86 @@ mod tests {
         ]
     }
 
+    /// Checks an analytic Jacobian (`analytic(r, k)`, entry r, k) against central differences
+    /// at `x`: `diff(x + h e_k, x − h e_k)` is the function's change between the two points
+    /// (angles wrapped), divided by 2h.
+    fn assert_matches_central_differences<const N: usize, const M: usize>(
+        label: &str,
+        x: [f64; N],
+        diff: impl Fn([f64; N], [f64; N]) -> [f64; M],
+        analytic: impl Fn(usize, usize) -> f64,
+    ) {
+        for k in 0..N {
+            let (mut plus, mut minus) = (x, x);
+            plus[k] += FD_STEP;
+            minus[k] -= FD_STEP;
+            for (r, dr) in diff(plus, minus).iter().enumerate() {
+                assert!(
+                    (dr / (2.0 * FD_STEP) - analytic(r, k)).abs() < FD_TOLERANCE,
+                    "{label}[{r},{k}]"
+                );
+            }
+        }
+    }
+
+    fn odometry_from(v: [f64; 3]) -> Odometry {
+        Odometry::new(v[0], v[1], v[2])
+    }
+
     #[test]
     fn motion_jacobians_match_finite_differences() {
         for (pose, odo, _) in cases() {
-            let (f_pose, f_odo) =
-                motion_jacobians(pose_from(pose), Odometry::new(odo[0], odo[1], odo[2]));
-            for k in 0..3 {
-                let (mut plus, mut minus) = (pose, pose);
-                plus[k] += FD_STEP;
-                minus[k] -= FD_STEP;
-                let o = Odometry::new(odo[0], odo[1], odo[2]);
-                let d = pose_diff(motion(pose_from(plus), o), motion(pose_from(minus), o));
-                for (r, dr) in d.iter().enumerate() {
-                    assert!(
-                        (dr / (2.0 * FD_STEP) - f_pose[(r, k)]).abs() < FD_TOLERANCE,
-                        "F_x[{r},{k}]"
-                    );
-                }
-                let (mut plus, mut minus) = (odo, odo);
-                plus[k] += FD_STEP;
-                minus[k] -= FD_STEP;
-                let p = pose_from(pose);
-                let d = pose_diff(
-                    motion(p, Odometry::new(plus[0], plus[1], plus[2])),
-                    motion(p, Odometry::new(minus[0], minus[1], minus[2])),
-                );
-                for (r, dr) in d.iter().enumerate() {
-                    assert!(
-                        (dr / (2.0 * FD_STEP) - f_odo[(r, k)]).abs() < FD_TOLERANCE,
-                        "F_u[{r},{k}]"
-                    );
-                }
-            }
+            let (f_pose, f_odo) = motion_jacobians(pose_from(pose), odometry_from(odo));
+            let o = odometry_from(odo);
+            assert_matches_central_differences(
+                "F_x",
+                pose,
+                |plus, minus| pose_diff(motion(pose_from(plus), o), motion(pose_from(minus), o)),
+                |r, k| f_pose[(r, k)],
+            );
+            let p = pose_from(pose);
+            assert_matches_central_differences(
+                "F_u",
+                odo,
+                |plus, minus| {
+                    pose_diff(motion(p, odometry_from(plus)), motion(p, odometry_from(minus)))
+                },
+                |r, k| f_odo[(r, k)],
+            );
         }
+    }
+
+    /// Checks both Jacobians of a point model `f(pose, point)` (`observe`,
+    /// `landmark_in_world`) at `pose`, `point` against central differences: `d_pose` (2x3,
+    /// named `names[0]`) and `d_point` (2x2, named `names[1]`).
+    fn assert_point_model_jacobians(
+        names: [&str; 2],
+        f: fn(Pose2, Vector2<f64>) -> Vector2<f64>,
+        (pose, point): ([f64; 3], Vector2<f64>),
+        (d_pose, d_point): (Matrix2x3<f64>, Matrix2<f64>),
+    ) {
+        let diff = |a: Vector2<f64>, b: Vector2<f64>| -> [f64; 2] { (a - b).into() };
+        assert_matches_central_differences(
+            names[0],
+            pose,
+            |plus, minus| diff(f(pose_from(plus), point), f(pose_from(minus), point)),
+            |r, k| d_pose[(r, k)],
+        );
+        let p = pose_from(pose);
+        assert_matches_central_differences(
+            names[1],
+            point.into(),
+            |plus, minus| diff(f(p, plus.into()), f(p, minus.into())),
+            |r, k| d_point[(r, k)],
+        );
     }
 
     #[test]
     fn observation_jacobians_match_finite_differences() {
         for (pose, _, l) in cases() {
-            let l = Vector2::new(l[0], l[1]);
-            let (h_pose, h_l) = observe_jacobians(pose_from(pose), l);
-            for k in 0..3 {
-                let (mut plus, mut minus) = (pose, pose);
-                plus[k] += FD_STEP;
-                minus[k] -= FD_STEP;
-                let d =
-                    (observe(pose_from(plus), l) - observe(pose_from(minus), l)) / (2.0 * FD_STEP);
-                for r in 0..2 {
-                    assert!((d[r] - h_pose[(r, k)]).abs() < FD_TOLERANCE, "H_x[{r},{k}]");
-                }
-            }
-            for k in 0..2 {
-                let mut e = Vector2::zeros();
-                e[k] = FD_STEP;
-                let p = pose_from(pose);
-                let d = (observe(p, l + e) - observe(p, l - e)) / (2.0 * FD_STEP);
-                for r in 0..2 {
-                    assert!((d[r] - h_l[(r, k)]).abs() < FD_TOLERANCE, "H_l[{r},{k}]");
-                }
-            }
+            let l = Vector2::from(l);
+            let jacobians = observe_jacobians(pose_from(pose), l);
+            assert_point_model_jacobians(["H_x", "H_l"], observe, (pose, l), jacobians);
         }
     }
 
@@ -214,27 +235,8 @@ mod tests {
             let p = pose_from(pose);
             // Round trip in O(1) numbers: a few ulps.
             assert!((observe(p, landmark_in_world(p, z)) - z).norm() < 1e-12);
-            let (g_pose, g_z) = landmark_in_world_jacobians(p, z);
-            for k in 0..3 {
-                let (mut plus, mut minus) = (pose, pose);
-                plus[k] += FD_STEP;
-                minus[k] -= FD_STEP;
-                let d = (landmark_in_world(pose_from(plus), z)
-                    - landmark_in_world(pose_from(minus), z))
-                    / (2.0 * FD_STEP);
-                for r in 0..2 {
-                    assert!((d[r] - g_pose[(r, k)]).abs() < FD_TOLERANCE, "G_x[{r},{k}]");
-                }
-            }
-            for k in 0..2 {
-                let mut e = Vector2::zeros();
-                e[k] = FD_STEP;
-                let d =
-                    (landmark_in_world(p, z + e) - landmark_in_world(p, z - e)) / (2.0 * FD_STEP);
-                for r in 0..2 {
-                    assert!((d[r] - g_z[(r, k)]).abs() < FD_TOLERANCE, "G_z[{r},{k}]");
-                }
-            }
+            let jacobians = landmark_in_world_jacobians(p, z);
+            assert_point_model_jacobians(["G_x", "G_z"], landmark_in_world, (pose, z), jacobians);
         }
     }
 }
