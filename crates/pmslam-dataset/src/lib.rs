@@ -6,6 +6,8 @@
 //!   time. Every error names the file, and the line, key or frame.
 //! - [`DatasetWriter`] writes one (the simulator writes through it; so will converters of real
 //!   rover datasets).
+//! - [`import`]: converters of real rover datasets (Devon Island, Katwijk, MADMAX, a plain
+//!   folder) into the format (`pmslam import`).
 //! - [`tum`]: the TUM trajectory reader and writer; [`toml_file`]: TOML reading with errors
 //!   located at `file:line:column: key.path`, which the configuration and the recipes use too.
 //!
@@ -22,6 +24,7 @@
 
 mod error;
 pub mod frames;
+pub mod import;
 pub mod manifest;
 mod reader;
 pub mod toml_file;

@@ -15,6 +15,8 @@ pub const FORMAT_VERSION: u32 = 1;
 pub const FRAME_DIGITS: usize = 6;
 /// Default folder of the frames.
 pub const FRAMES_DIR: &str = "frames";
+/// Default file listing the frames of a dataset that does not number them (an imported one).
+pub const FRAME_LIST_FILE: &str = "frames.txt";
 /// Default file of the commanded odometry (TUM).
 pub const ODOMETRY_FILE: &str = "odometry.tum";
 /// Default file of the true rover poses (TUM).
@@ -32,10 +34,18 @@ pub struct Manifest {
     pub version: u32,
     /// A short name.
     pub name: String,
-    /// Number of frames; frames are `<frames_dir>/000000.png` … in order.
+    /// Number of frames: `<frames_dir>/000000.png` … in order, or the lines of `frame_list`.
     pub frame_count: usize,
-    /// Folder of the frames, relative to the dataset folder.
-    pub frames_dir: String,
+    /// Folder of the numbered frames, relative to the dataset folder. Exactly one of
+    /// `frames_dir` and `frame_list` is set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frames_dir: Option<String>,
+    /// A text file (relative to the dataset folder) naming the frames, one path a line, in
+    /// order: each path relative to the dataset folder or absolute, the files in any format
+    /// the reader takes (PNG, JPEG, PGM/PPM). What `pmslam import` writes, so that a real
+    /// traverse's thousands of frames are read where they are instead of copied.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_list: Option<String>,
     /// Width of every frame, pixels.
     pub width_px: u32,
     /// Height of every frame, pixels.
@@ -56,11 +66,12 @@ pub struct Manifest {
     pub source: Option<Source>,
 }
 
-/// `[source]` of a manifest: provenance.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// `[source]` of a manifest: provenance. Every key but `generator` is optional; a synthetic
+/// dataset sets the recipe's, an imported one (`pmslam import`) the others.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Source {
-    /// What produced the folder, e.g. `pmslam-sim 0.1.0` or a converter's name.
+    /// What produced the folder, e.g. `pmslam-sim 0.1.0` or `pmslam import devon …`.
     pub generator: String,
     /// The render-cache key (hex) of a synthetic dataset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -68,13 +79,41 @@ pub struct Source {
     /// The renderer version of a synthetic dataset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub renderer_version: Option<u32>,
+    /// The importer that converted a real dataset: `folder`, `devon`, `katwijk` or `madmax`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub importer: Option<String>,
+    /// The folder it was imported from (absolute).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_dir: Option<String>,
+    /// The dataset and its reference, e.g. `Devon Island rover navigation dataset (Furgale et
+    /// al., IJRR 2012)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dataset: Option<String>,
+    /// Which frames were taken, from which files.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frames: Option<String>,
+    /// How the odometry was read or made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub odometry: Option<String>,
+    /// How the ground truth was read and converted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_truth: Option<String>,
+    /// Where each camera value came from (published, derived, given or assumed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<String>,
+    /// Anything else a user of the folder should know (frames dropped, gaps, assumptions).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 impl Manifest {
-    /// The path of frame `index` inside the dataset folder `root`.
+    /// The path of frame `index` inside the dataset folder `root`, in the numbered layout
+    /// (`<frames_dir>/000042.png`, [`FRAMES_DIR`] when `frames_dir` is unset). A manifest with
+    /// a `frame_list` names its frames in that file instead:
+    /// [`Dataset::frame_path`](crate::Dataset::frame_path) reads it.
     #[must_use]
     pub fn frame_path(&self, root: &Path, index: usize) -> PathBuf {
-        root.join(&self.frames_dir).join(frame_file_name(index))
+        root.join(self.frames_dir.as_deref().unwrap_or(FRAMES_DIR)).join(frame_file_name(index))
     }
 }
 

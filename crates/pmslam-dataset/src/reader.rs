@@ -32,6 +32,8 @@ pub struct Frame {
 pub struct Dataset {
     root: PathBuf,
     manifest: Manifest,
+    /// The frames' files when the manifest lists them (`frame_list`), resolved.
+    listed: Option<Vec<PathBuf>>,
     odometry: Vec<TumPose>,
     ground_truth: Option<Vec<TumPose>>,
     boulders: Option<Vec<BoulderRecord>>,
@@ -79,7 +81,19 @@ impl Dataset {
         }
         let boulders =
             manifest.boulders.as_ref().map(|f| read_boulders(&root.join(f))).transpose()?;
-        let dataset = Self { root, manifest, odometry, ground_truth, boulders };
+        let listed = match (&manifest.frames_dir, &manifest.frame_list) {
+            (Some(_), None) => None,
+            (None, Some(list)) => Some(read_frame_list(&root, list, manifest.frame_count)?),
+            (Some(_), Some(_)) => {
+                let message = "frames_dir and frame_list are exclusive: the frames are either numbered in a folder or listed in a file";
+                return Err(doc.error_at("frame_list", message).into());
+            }
+            (None, None) => {
+                let message = "missing: give frames_dir (the folder of the numbered frames) or frame_list (a file naming them)";
+                return Err(doc.error_at("frames_dir", message).into());
+            }
+        };
+        let dataset = Self { root, manifest, listed, odometry, ground_truth, boulders };
         for index in 0..dataset.len() {
             frames::check_header(index, &dataset.frame_path(index), dataset.frame_size())?;
         }
@@ -140,10 +154,14 @@ impl Dataset {
         self.boulders.as_deref()
     }
 
-    /// The file of frame `index`.
+    /// The file of frame `index`: in the numbered layout, or as the frame list names it
+    /// (an empty path past the end of a list).
     #[must_use]
     pub fn frame_path(&self, index: usize) -> PathBuf {
-        self.manifest.frame_path(&self.root, index)
+        match &self.listed {
+            Some(list) => list.get(index).cloned().unwrap_or_default(),
+            None => self.manifest.frame_path(&self.root, index),
+        }
     }
 
     fn frame_size(&self) -> (u32, u32) {
@@ -207,6 +225,29 @@ fn check_same_times(
         }
     }
     Ok(())
+}
+
+/// The frame list `list` (relative to `root`): one path a line, relative to `root` or
+/// absolute, exactly `expected` of them (the manifest's frame count).
+fn read_frame_list(root: &Path, list: &str, expected: usize) -> Result<Vec<PathBuf>, DatasetError> {
+    let path = root.join(list);
+    let text = std::fs::read_to_string(&path).map_err(DatasetError::io(&path))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let mut frames = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            return Err(DatasetError::Row {
+                path: path.clone(),
+                line: i + 1,
+                message: "an empty line: expected one frame's path a line".into(),
+            });
+        }
+        frames.push(root.join(line));
+    }
+    if frames.len() != expected {
+        return Err(DatasetError::RowCount { path, expected, found: frames.len() });
+    }
+    Ok(frames)
 }
 
 /// A TUM file of the dataset: `expected` rows (the manifest's frame count), strictly

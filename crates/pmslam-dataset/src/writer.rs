@@ -9,8 +9,8 @@ use image::GrayImage;
 use pmslam_depth::Camera;
 
 use crate::manifest::{
-    BOULDERS_FILE, FORMAT_NAME, FORMAT_VERSION, FRAMES_DIR, GROUND_TRUTH_FILE, MANIFEST_FILE,
-    Manifest, ODOMETRY_FILE, Source,
+    BOULDERS_FILE, FORMAT_NAME, FORMAT_VERSION, FRAME_LIST_FILE, FRAMES_DIR, GROUND_TRUTH_FILE,
+    MANIFEST_FILE, Manifest, ODOMETRY_FILE, Source,
 };
 use crate::truth::{BoulderRecord, boulders_csv};
 use crate::tum::{self, Precision, TumPose};
@@ -50,7 +50,8 @@ impl DatasetWriter {
             version: FORMAT_VERSION,
             name: name.into(),
             frame_count: 0,
-            frames_dir: FRAMES_DIR.into(),
+            frames_dir: Some(FRAMES_DIR.into()),
+            frame_list: None,
             width_px,
             height_px,
             odometry: ODOMETRY_FILE.into(),
@@ -93,6 +94,40 @@ impl DatasetWriter {
         frames::save_png(image, &path)
     }
 
+    /// Names the frames instead of numbering them: writes [`FRAME_LIST_FILE`] with one path a
+    /// line (absolute, or relative to the dataset folder) and removes the empty frames folder
+    /// [`DatasetWriter::create`] made. The reader checks the files when it opens the folder.
+    ///
+    /// # Errors
+    /// [`DatasetError::Encode`] for a path that is not UTF-8 or holds a line break;
+    /// [`DatasetError::Io`] naming the file, or the frames folder when it is not empty (frames
+    /// were written: a dataset has numbered frames or a list, not both).
+    pub fn write_frame_list(&mut self, frames: &[PathBuf]) -> Result<(), DatasetError> {
+        let list_path = self.dir.join(FRAME_LIST_FILE);
+        let mut text = String::with_capacity(64 * frames.len());
+        for frame in frames {
+            let line = frame.to_str().filter(|l| !l.contains(['\n', '\r'])).ok_or_else(|| {
+                DatasetError::Encode {
+                    path: list_path.clone(),
+                    message: format!(
+                        "{}: a frame list holds UTF-8 paths without line breaks",
+                        frame.display()
+                    ),
+                }
+            })?;
+            text.push_str(line);
+            text.push('\n');
+        }
+        let frames_dir = self.dir.join(FRAMES_DIR);
+        if frames_dir.is_dir() {
+            fs::remove_dir(&frames_dir).map_err(DatasetError::io(&frames_dir))?;
+        }
+        self.write_text(FRAME_LIST_FILE, &text)?;
+        self.manifest.frames_dir = None;
+        self.manifest.frame_list = Some(FRAME_LIST_FILE.into());
+        Ok(())
+    }
+
     /// Writes the commanded odometry, one pose per frame: the number of frames.
     ///
     /// # Errors
@@ -114,6 +149,36 @@ impl DatasetWriter {
             GROUND_TRUTH_FILE,
             &tum::to_text(Some(comment), poses, Precision::DATASET),
         )?;
+        self.manifest.ground_truth = Some(GROUND_TRUTH_FILE.into());
+        Ok(())
+    }
+
+    /// Writes a TUM file's text as the commanded odometry, unchanged (its own precision kept:
+    /// an imported trajectory reads back bit for bit), after checking it (`origin` names it in
+    /// errors): one row per frame, strictly increasing timestamps.
+    ///
+    /// # Errors
+    /// [`DatasetError::Row`] / [`DatasetError::NonMonotonic`] naming `origin` and the line; I/O
+    /// errors naming the file.
+    pub fn write_odometry_text(&mut self, text: &str, origin: &Path) -> Result<(), DatasetError> {
+        let rows = checked_rows(text, origin)?;
+        self.write_text(ODOMETRY_FILE, text)?;
+        self.manifest.frame_count = rows;
+        Ok(())
+    }
+
+    /// Writes a TUM file's text as the true poses, unchanged, after checking it as
+    /// [`DatasetWriter::write_odometry_text`] does.
+    ///
+    /// # Errors
+    /// As [`DatasetWriter::write_odometry_text`].
+    pub fn write_ground_truth_text(
+        &mut self,
+        text: &str,
+        origin: &Path,
+    ) -> Result<(), DatasetError> {
+        checked_rows(text, origin)?;
+        self.write_text(GROUND_TRUTH_FILE, text)?;
         self.manifest.ground_truth = Some(GROUND_TRUTH_FILE.into());
         Ok(())
     }
@@ -156,4 +221,12 @@ impl DatasetWriter {
         )?;
         Ok(self.dir)
     }
+}
+
+/// The number of rows of TUM text, checked (fields, finite numbers, unit quaternions,
+/// strictly increasing timestamps); `origin` names it in errors.
+fn checked_rows(text: &str, origin: &Path) -> Result<usize, DatasetError> {
+    let poses = tum::parse(text, origin)?;
+    tum::check_increasing(text, &poses, origin)?;
+    Ok(poses.len())
 }

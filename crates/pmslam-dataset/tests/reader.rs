@@ -58,6 +58,7 @@ impl Fixture {
             generator: "test".into(),
             recipe_hash: None,
             renderer_version: None,
+            ..Source::default()
         }))
         .unwrap();
         Self { dir }

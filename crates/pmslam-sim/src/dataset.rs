@@ -93,6 +93,7 @@ pub fn write_dataset(scene: &Scene, dir: &Path, progress: &(dyn Fn() + Sync)) ->
         generator: format!("pmslam-sim {}", env!("CARGO_PKG_VERSION")),
         recipe_hash: Some(format!("{:016x}", cache_key(recipe)?)),
         renderer_version: Some(RENDERER_VERSION),
+        ..Source::default()
     }))?;
     Ok(())
 }

@@ -7,6 +7,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use pmslam::config::{Config, DEFAULT_TOML, ErrorSource, FeatureKind, FeaturesConfig, TimeSource};
+use pmslam::dataset::import::{ImportKind, ImportOptions, import};
 use pmslam::export::write_features;
 use pmslam::features::surf::{KernelChoice, Kernels};
 use pmslam::pipeline::Pipeline;
@@ -72,6 +73,53 @@ Outputs per image <stem>.png: <stem>.kp.csv (x,y,scale,angle,response) and, for 
 its name, after the files of the images before it are complete.
 
 Exit status: 0 on success; 1 with a message naming the file or key otherwise.";
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ImportArg {
+    /// A plain folder: images/ (frames in name order), odometry.tum (one row per frame),
+    /// optional groundtruth.tum, camera.toml ([camera]).
+    Folder,
+    /// The Devon Island rover navigation dataset (Furgale et al., IJRR 2012).
+    Devon,
+    /// ESA's Katwijk beach dataset (Hewitt et al., IJRR 2018), one TraverseN/PartM folder.
+    Katwijk,
+    /// MADMAX (Meyer et al., JFR 2021), one sequence folder.
+    Madmax,
+}
+
+impl From<ImportArg> for ImportKind {
+    fn from(kind: ImportArg) -> Self {
+        match kind {
+            ImportArg::Folder => ImportKind::Folder,
+            ImportArg::Devon => ImportKind::Devon,
+            ImportArg::Katwijk => ImportKind::Katwijk,
+            ImportArg::Madmax => ImportKind::Madmax,
+        }
+    }
+}
+
+const IMPORT_EXAMPLES: &str = "\
+Examples:
+  # Your own sequence: SRC/images/, SRC/odometry.tum, SRC/camera.toml ([camera] keys):
+  pmslam import folder my-sequence --out data/my-sequence
+
+  # Devon Island: the unzipped grey-rectified-512x384 sections and logs/; the camera's
+  # height and pitch on the pushcart are not published, so give them:
+  pmslam import devon devon-island --out data/devon --camera devon-camera.toml
+
+  # Katwijk: one part folder; the wheel odometry needs the wheel radius, the LocCam
+  # intrinsics come from --camera:
+  pmslam import katwijk Traverse1/Part1 --out data/katwijk-1-1 \\
+      --camera loccam.toml --wheel-radius 0.1
+
+  # then
+  pmslam run --dataset data/devon --out out/devon
+
+A camera file is TOML with a [camera] table of any of the keys of configs/default.toml's
+[camera]; its keys replace what the dataset publishes. The manifest's [source] says what
+was read, made and assumed (docs/dataset-format.md has a section per dataset).
+
+Exit status: 0 on success; 1 with a message naming the file, line or option otherwise.";
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -139,6 +187,42 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Convert a real rover dataset into a dataset folder (see docs/dataset-format.md).
+    ///
+    /// Reads the dataset of KIND in SRC as it is published and writes DIR: dataset.toml (with
+    /// the camera and a [source] saying what was read, made and assumed), frames.txt (the
+    /// frames, read in place) or frames/ (--copy-frames), odometry.tum and groundtruth.tum,
+    /// one row per frame.
+    #[command(after_long_help = IMPORT_EXAMPLES)]
+    Import {
+        /// The dataset's kind.
+        #[arg(value_enum)]
+        kind: ImportArg,
+        /// The dataset's folder as published (a sequence, part or section folder).
+        #[arg(value_name = "SRC")]
+        src: PathBuf,
+        /// Output folder (created if needed).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Camera file ([camera] keys) over what the dataset publishes.
+        #[arg(long, value_name = "FILE")]
+        camera: Option<PathBuf>,
+        /// The dataset's name (default: KIND-<SRC's folder name>).
+        #[arg(long)]
+        name: Option<String>,
+        /// Decode the frames and write them as frames/NNNNNN.png instead of listing them.
+        #[arg(long)]
+        copy_frames: bool,
+        /// Seed of a made odometry's slip and heading noise (Devon Island, MADMAX).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Katwijk: the rover's wheel radius in metres (its odometry is in wheel angles).
+        #[arg(long, value_name = "METRES")]
+        wheel_radius: Option<f64>,
+        /// Replace a dataset already in DIR.
+        #[arg(long)]
+        force: bool,
     },
     /// Show or check configurations.
     #[command(subcommand)]
@@ -232,6 +316,50 @@ fn run(cli: Cli) -> Result<()> {
                 written.len(),
                 out.display()
             );
+            Ok(())
+        }
+        Command::Import {
+            kind,
+            src,
+            out,
+            camera,
+            name,
+            copy_frames,
+            seed,
+            wheel_radius,
+            force,
+        } => {
+            let mut options = ImportOptions {
+                camera,
+                name,
+                copy_frames,
+                force,
+                wheel_radius_m: wheel_radius,
+                ..ImportOptions::default()
+            };
+            options.slip.seed = seed;
+            let dataset = import(kind.into(), &src, &out, &options)?;
+            let manifest = dataset.manifest();
+            println!("dataset:            {}", manifest.name);
+            println!("frames:             {}", dataset.len());
+            let [w, h] = dataset.camera().image_size_px();
+            println!("frame size:         {w}x{h}");
+            if let Some(source) = &manifest.source {
+                for (what, text) in [
+                    ("frames", &source.frames),
+                    ("odometry", &source.odometry),
+                    ("ground truth", &source.ground_truth),
+                    ("camera", &source.camera),
+                ] {
+                    if let Some(text) = text {
+                        println!("{:<20}{text}", format!("{what}:"));
+                    }
+                }
+                for note in &source.notes {
+                    println!("note:               {note}");
+                }
+            }
+            println!("written to:         {}", out.display());
             Ok(())
         }
         Command::Config(ConfigCommand::Defaults) => {

@@ -1,0 +1,115 @@
+//! What the importer tests share: scratch folders, a simulated traverse to write samples in
+//! the datasets' published layouts from, and a pipeline run on an imported folder.
+
+#![allow(dead_code, reason = "each test file uses a part of it")]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "test code: a failed unwrap is a failed test"
+)]
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use pmslam::config::{Config, TimeSource};
+use pmslam::pipeline::Pipeline;
+use pmslam::run::{RunOptions, RunReport, RunStatus, run_dataset};
+use pmslam_dataset::Dataset;
+
+/// A scratch folder under the target's temporary folder, emptied first.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("import-{name}"));
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A recipe of `frames` frames on a line (1 cm of slip-bent steps) seen by a camera with the
+/// `[camera]` keys `camera` (TOML lines), over a 24 m terrain like the circle fixture's.
+pub fn recipe(name: &str, camera: &str, frames: usize, length_m: f64) -> pmslam_sim::Recipe {
+    let text = format!(
+        r#"
+name = "{name}"
+seed = 5
+[terrain]
+size_m = 24.0
+cell_m = 0.04
+roughness_m = 0.04
+hurst = 0.65
+largest_scale_m = 6.0
+albedo = 0.12
+albedo_variation = 0.25
+[craters]
+count = 60
+min_radius_m = 0.15
+max_radius_m = 1.5
+slope = 2.0
+depth_ratio = 0.16
+rim_ratio = 0.035
+[boulders]
+count = 500
+min_radius_m = 0.04
+max_radius_m = 0.35
+slope = 2.2
+height_ratio = 0.8
+burial_min = 0.45
+burial_max = 0.75
+irregularity = 0.6
+albedo_factor = 1.15
+path_clearance_m = 0.3
+[sun]
+azimuth_deg = 120.0
+elevation_deg = 25.0
+[camera]
+{camera}
+[path]
+kind = "line"
+frames = {frames}
+period_s = 0.5
+length_m = {length_m}
+centre_x_m = -4.0
+heading_deg = 20.0
+slip_mean = 0.04
+slip_sigma = 0.03
+heading_sigma_deg = 0.4
+[render]
+noise_sigma = 1.0
+"#
+    );
+    pmslam_sim::Recipe::from_toml_str(&text, name).unwrap()
+}
+
+/// Renders `recipe` into `dir` (the simulator's dataset folder) and opens it.
+pub fn render(recipe: pmslam_sim::Recipe, dir: &Path) -> Dataset {
+    let scene = pmslam_sim::Scene::build(recipe).unwrap();
+    pmslam_sim::dataset::write_dataset(&scene, dir, &|| {}).unwrap();
+    Dataset::open(dir).unwrap()
+}
+
+/// The default configuration with the modelled time (reruns bit-identical) and the
+/// pruning of the circle fixture.
+pub fn config() -> Config {
+    let mut config = Config::from_toml_str("[ekf]\nprune_unseen_frames = 10\n", "test").unwrap();
+    config.metrics.time = TimeSource::Modelled;
+    config
+}
+
+/// Runs the pipeline over `dataset` into `out`: the report and the trajectory's text.
+pub fn run(dataset: &Dataset, out: &Path) -> (RunReport, String) {
+    let mut pipeline = Pipeline::from_config(&config(), dataset).unwrap();
+    let report = run_dataset(&mut pipeline, dataset, &RunOptions::new(out), |_, _| {}).unwrap();
+    assert_eq!(report.status, RunStatus::Finished);
+    assert_eq!(report.frames, dataset.len());
+    (report, fs::read_to_string(out.join("trajectory.tum")).unwrap())
+}
+
+/// Writes `text` to `path`, creating its folder.
+pub fn write(path: &Path, text: &str) {
+    fs::create_dir_all(path.parent().unwrap()).unwrap();
+    fs::write(path, text).unwrap();
+}
+
+/// The error text of `result`.
+pub fn err<T: std::fmt::Debug>(result: Result<T, pmslam_dataset::import::ImportError>) -> String {
+    result.unwrap_err().to_string()
+}
