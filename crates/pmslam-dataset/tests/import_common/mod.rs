@@ -113,3 +113,80 @@ pub fn write(path: &Path, text: &str) {
 pub fn err<T: std::fmt::Debug>(result: Result<T, pmslam_dataset::import::ImportError>) -> String {
     result.unwrap_err().to_string()
 }
+
+/// The planar pose `(x, y, z, heading)` of `poses` at `t_s`: position linear in time between
+/// the two poses around it (extrapolated along the first or last step outside), heading on
+/// the circle. How a sample's denser logs are made from a simulated traverse.
+pub fn pose_at(poses: &[pmslam_dataset::TumPose], t_s: f64) -> [f64; 4] {
+    let n = poses.len();
+    let j = poses.partition_point(|p| p.timestamp_s <= t_s).clamp(1, n - 1) - 1;
+    let (a, b) = (&poses[j], &poses[j + 1]);
+    let s = (t_s - a.timestamp_s) / (b.timestamp_s - a.timestamp_s);
+    let lerp = |k: usize| a.position_m[k] + s * (b.position_m[k] - a.position_m[k]);
+    let turn = pmslam_depth::wrap_angle(b.heading_rad() - a.heading_rad());
+    [lerp(0), lerp(1), lerp(2), pmslam_depth::wrap_angle(a.heading_rad() + s * turn)]
+}
+
+/// `base` (hours, minutes) plus `ms` milliseconds as hours, minutes, seconds, milliseconds.
+pub fn clock(base: (u64, u64), ms: u64) -> (u64, u64, u64, u64) {
+    let total = (base.0 * 60 + base.1) * 60_000 + ms;
+    (total / 3_600_000, total / 60_000 % 60, total / 1000 % 60, total % 1000)
+}
+
+/// `dataset`'s frames, each written by `save` to the path `name` gives for its index.
+pub fn save_frames(dataset: &Dataset, name: &dyn Fn(usize) -> PathBuf, format: image::ImageFormat) {
+    for i in 0..dataset.len() {
+        let path = name(i);
+        fs::create_dir_all(path.parent().unwrap()).unwrap();
+        dataset.frame(i).unwrap().image.save_with_format(&path, format).unwrap();
+    }
+}
+
+/// Copies the importer's sample `src` (a fresh copy `name` beside it) for a malformed variant.
+pub fn copy_tree(src: &Path, dst: &Path) {
+    let _ = fs::remove_dir_all(dst);
+    fs::create_dir_all(dst).unwrap();
+    for entry in fs::read_dir(src).unwrap() {
+        let entry = entry.unwrap();
+        let to = dst.join(entry.file_name());
+        if entry.path().is_dir() {
+            copy_tree(&entry.path(), &to);
+        } else {
+            fs::copy(entry.path(), to).unwrap();
+        }
+    }
+}
+
+/// Replaces the first occurrence of `from` in the file `path` by `to` (which must change it).
+pub fn edit(path: &Path, from: &str, to: &str) {
+    let text = fs::read_to_string(path).unwrap();
+    assert!(text.contains(from), "{}: no `{from}`", path.display());
+    fs::write(path, text.replacen(from, to, 1)).unwrap();
+}
+
+/// The line (1-based) of `path` that starts with `prefix`.
+pub fn line_of(path: &Path, prefix: &str) -> usize {
+    fs::read_to_string(path).unwrap().lines().position(|l| l.starts_with(prefix)).unwrap() + 1
+}
+
+/// Asserts that two cameras agree key by key to `tol` (their derived angles are sums of
+/// trigonometric terms, so an exact equality is not to be had).
+pub fn assert_camera_near(a: &pmslam_depth::Camera, b: &pmslam_depth::Camera, tol: f64) {
+    let (p, q) = (a.params(), b.params());
+    let pairs = [
+        ("height_m", p.height_m, q.height_m),
+        ("pitch_deg", p.pitch_deg, q.pitch_deg),
+        ("roll_deg", p.roll_deg, q.roll_deg),
+        ("yaw_deg", p.yaw_deg, q.yaw_deg),
+        ("mount_x_m", p.mount_x_m, q.mount_x_m),
+        ("mount_y_m", p.mount_y_m, q.mount_y_m),
+        ("fx", a.focal_px()[0], b.focal_px()[0]),
+        ("fy", a.focal_px()[1], b.focal_px()[1]),
+        ("cx", a.principal_point_px()[0], b.principal_point_px()[0]),
+        ("cy", a.principal_point_px()[1], b.principal_point_px()[1]),
+    ];
+    for (key, x, y) in pairs {
+        assert!((x - y).abs() <= tol, "{key}: {x} vs {y}");
+    }
+    assert_eq!(a.image_size_px(), b.image_size_px());
+}
