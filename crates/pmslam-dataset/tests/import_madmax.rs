@@ -30,6 +30,9 @@ const T_IMU_CAM: [f64; 7] = [
     0.36304919649941436,
     -0.3620490609718678,
 ];
+/// granite's `T_imu_B`: the IMU in the ground truth's frame (its converter adds it to each
+/// ground-truth pose), m.
+const IMU_IN_GT: [f64; 2] = [0.07, 0.0];
 /// The first frame's time, nanoseconds since 1970 (October 2018).
 const FIRST_NS: u64 = 1_539_950_000_123_456_789;
 
@@ -45,8 +48,8 @@ fn camera() -> CameraParams {
         intrinsics: Intrinsics::Pinhole { fx_px: 200.0, fy_px: 200.0, cx_px: 64.5, cy_px: 46.0 },
         width_px: 128,
         height_px: 96,
-        mount_x_m: x,
-        mount_y_m: y,
+        mount_x_m: IMU_IN_GT[0] + x,
+        mount_y_m: IMU_IN_GT[1] + y,
     }
 }
 
@@ -175,6 +178,10 @@ fn malformed_madmax_sequences_name_the_file_and_line() {
     write(&only_intrinsics, "[camera]\nfx_px = 200.0\nfy_px = 200.0\n");
     let e = attempt(&src, &options(&only_intrinsics));
     assert!(e.contains("camera: height_m is not known: MADMAX does not publish"), "{e}");
+
+    // A heading baseline that is not a length.
+    let e = attempt(&src, &ImportOptions { heading_baseline_m: f64::NAN, ..options(&given) });
+    assert!(e.contains("the heading baseline must be a positive number of metres, found NaN"), "{e}");
 
     // A ground-truth row cut short of the quaternion's z.
     let dir = variant("short-row");

@@ -7,7 +7,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use pmslam::config::{Config, DEFAULT_TOML, ErrorSource, FeatureKind, FeaturesConfig, TimeSource};
-use pmslam::dataset::import::{ImportKind, ImportOptions, import};
+use pmslam::dataset::import::{HEADING_BASELINE_M, ImportKind, ImportOptions, import};
 use pmslam::export::write_features;
 use pmslam::features::surf::{KernelChoice, Kernels};
 use pmslam::pipeline::Pipeline;
@@ -220,6 +220,10 @@ enum Command {
         /// Katwijk: the rover's wheel radius in metres (its odometry is in wheel angles).
         #[arg(long, value_name = "METRES")]
         wheel_radius: Option<f64>,
+        /// Devon Island, Katwijk: the heading of the GPS track is the direction of the chord
+        /// between the positions this far before and after each frame, metres.
+        #[arg(long, value_name = "METRES", default_value_t = HEADING_BASELINE_M)]
+        heading_baseline: f64,
         /// Replace a dataset already in DIR.
         #[arg(long)]
         force: bool,
@@ -327,6 +331,7 @@ fn run(cli: Cli) -> Result<()> {
             copy_frames,
             seed,
             wheel_radius,
+            heading_baseline,
             force,
         } => {
             let mut options = ImportOptions {
@@ -335,6 +340,7 @@ fn run(cli: Cli) -> Result<()> {
                 copy_frames,
                 force,
                 wheel_radius_m: wheel_radius,
+                heading_baseline_m: heading_baseline,
                 ..ImportOptions::default()
             };
             options.slip.seed = seed;

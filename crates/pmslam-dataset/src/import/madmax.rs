@@ -38,6 +38,9 @@ use crate::Source;
 pub const GRANITE_PINHOLE_PX: [f64; 4] = [868.246, 868.246, 515.5, 385.5];
 /// The size those intrinsics are for.
 pub const GRANITE_SIZE: (u32, u32) = (1032, 772);
+/// The IMU in the frame whose pose `gt_5DoF_gnss.csv` gives, m: granite's converter composes
+/// each ground-truth pose with this translation (its `T_imu_B`, no rotation) to get the IMU's.
+pub const GRANITE_IMU_IN_GT_M: [f64; 3] = [0.07, 0.0, 0.13];
 /// granite's camera pose in the IMU frame: position (m), then quaternion `x, y, z, w`.
 pub const GRANITE_IMU_CAMERA: [f64; 7] = [
     0.21,
@@ -184,24 +187,25 @@ fn camera_draft(
                 *x = file.number(&row, k, "camera pose in the IMU frame")?;
             }
             origin.push(format!(
-                "pitch, roll, yaw and mount (relative to the IMU) from {}",
+                "pitch, roll, yaw and mount (the IMU's offset in the ground-truth frame, granite's T_imu_B, plus the camera's from the IMU) from {}",
                 path.display()
             ));
             v
         }
         None => {
-            origin.push("pitch, roll, yaw and mount (relative to the IMU) from granite's madmax_calib_mono.json T_imu_cam".into());
+            origin.push("pitch, roll, yaw and mount from granite's madmax_calib_mono.json T_imu_cam and the IMU's offset in the ground-truth frame (granite's T_imu_B)".into());
             GRANITE_IMU_CAMERA
         }
     };
-    // The IMU's axes are the body's (x forward, z up): granite's T_imu_B has no rotation.
+    // The IMU's axes are the ground-truth frame's (x forward, z up): granite's T_imu_B has no
+    // rotation, only the IMU's offset, which the mount adds to the camera's.
     let (yaw, pitch, roll) =
         angles_from_rotation(rotation_from_quaternion([pose[3], pose[4], pose[5], pose[6]]));
     keys.pitch_deg = Some(pitch);
     keys.roll_deg = Some(roll);
     keys.yaw_deg = Some(yaw);
-    keys.mount_x_m = Some(pose[0]);
-    keys.mount_y_m = Some(pose[1]);
+    keys.mount_x_m = Some(GRANITE_IMU_IN_GT_M[0] + pose[0]);
+    keys.mount_y_m = Some(GRANITE_IMU_IN_GT_M[1] + pose[1]);
     Ok(CameraDraft {
         keys,
         origin: origin.join("; "),

@@ -55,6 +55,12 @@ pub fn import(
     out: &Path,
     options: &ImportOptions,
 ) -> Result<Dataset, ImportError> {
+    let baseline = options.heading_baseline_m;
+    if !(baseline.is_finite() && baseline > 0.0) {
+        return Err(ImportError::Options(format!(
+            "the heading baseline must be a positive number of metres, found {baseline}"
+        )));
+    }
     let draft = match kind {
         ImportKind::Folder => folder::read(src, options)?,
         ImportKind::Devon => devon::read(src, options)?,
