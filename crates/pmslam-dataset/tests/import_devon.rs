@@ -9,12 +9,11 @@ mod import_common;
 
 use std::fmt::Write as _;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use image::ImageFormat;
 use import_common::{
-    assert_camera_near, clock, copy_tree, edit, err, line_of, recipe, render, run, save_frames,
-    scratch, write,
+    Prepared, assert_camera_near, attempt, clock, edit, line_of, prepare, run, save_frames, write,
 };
 use pmslam_dataset::Dataset;
 use pmslam_dataset::import::{ImportKind, ImportOptions, import};
@@ -69,6 +68,9 @@ fn devon_sample(sim: &Dataset, src: &Path) {
 }
 
 /// The sample is 1.5 m long: the heading's chord 0.4 m each side (1 m by default).
+/// The camera's height and pitch, which the dataset does not publish.
+const GIVEN: &str = "[camera]\nheight_m = 1.0\npitch_deg = 40.0\n";
+
 fn options(camera: &Path) -> ImportOptions {
     ImportOptions {
         camera: Some(camera.to_path_buf()),
@@ -79,15 +81,12 @@ fn options(camera: &Path) -> ImportOptions {
 
 #[test]
 fn a_devon_island_sample_imports_with_the_published_intrinsics_and_runs() {
-    let root = scratch("devon");
-    let sim = render(recipe("devon", &camera_toml(), 12, 1.5), &root.join("sim"));
-    let src = root.join("devon-island");
-    devon_sample(&sim, &src);
     // The camera's mount on the pushcart is not published: given in a camera file.
-    let given = root.join("devon-camera.toml");
-    write(&given, "[camera]\nheight_m = 1.0\npitch_deg = 40.0\n");
+    let Prepared { root, sim, src, given } =
+        prepare("devon", &camera_toml(), (12, 1.5), "devon-island", GIVEN, &devon_sample);
+    let given = given.as_path();
     let out = root.join("imported");
-    let dataset = import(ImportKind::Devon, &src, &out, &options(&given)).unwrap();
+    let dataset = import(ImportKind::Devon, &src, &out, &options(given)).unwrap();
     assert_eq!(dataset.len(), sim.len());
 
     // The camera: the published intrinsics, the given height and pitch (exact: the same
@@ -137,7 +136,7 @@ fn a_devon_island_sample_imports_with_the_published_intrinsics_and_runs() {
     let gap = (odometry[last].position_m[0] - truth[last].position_m[0])
         .hypot(odometry[last].position_m[1] - truth[last].position_m[1]);
     assert!((0.015..0.15).contains(&gap), "{gap}");
-    let again = import(ImportKind::Devon, &src, &root.join("again"), &options(&given)).unwrap();
+    let again = import(ImportKind::Devon, &src, &root.join("again"), &options(given)).unwrap();
     assert_eq!(again.odometry(), odometry);
 
     let source = dataset.manifest().source.clone().unwrap();
@@ -151,23 +150,14 @@ fn a_devon_island_sample_imports_with_the_published_intrinsics_and_runs() {
 
 #[test]
 fn malformed_devon_island_samples_name_the_file_and_line() {
-    let root = scratch("devon-malformed");
-    let sim = render(recipe("devon-bad", &camera_toml(), 3, 0.2), &root.join("sim"));
-    let src = root.join("devon-island");
-    devon_sample(&sim, &src);
-    let given = root.join("devon-camera.toml");
-    write(&given, "[camera]\nheight_m = 1.0\npitch_deg = 40.0\n");
-    let variant = |name: &str| -> PathBuf {
-        let dir = root.join(name);
-        copy_tree(&src, &dir);
-        dir
-    };
-    let attempt = |dir: &Path, options: &ImportOptions| {
-        err(import(ImportKind::Devon, dir, &dir.with_extension("out"), options))
-    };
+    let sample =
+        prepare("devon-malformed", &camera_toml(), (3, 0.2), "devon-island", GIVEN, &devon_sample);
+    let (src, given) = (&sample.src, &sample.given);
+    let variant = |name: &str| sample.variant(name);
+    let attempt = |dir: &Path, options: &ImportOptions| attempt(ImportKind::Devon, dir, options);
 
     // No camera file: the unpublished height is asked for.
-    let e = attempt(&src, &ImportOptions::default());
+    let e = attempt(src, &ImportOptions::default());
     assert!(
         e.contains("camera: height_m is not known: the Devon Island dataset does not publish"),
         "{e}"
@@ -178,7 +168,7 @@ fn malformed_devon_island_samples_name_the_file_and_line() {
     let times = dir.join("logs/image-times.txt");
     let line = line_of(&times, &format!("{FIRST} "));
     edit(&times, &iso(FIRST), &iso(FIRST).replace('T', "t"));
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(
         e.contains(&format!("image-times.txt:{line}: field 2 (time)"))
             && e.contains("is not YYYY-MM-DDTHH:MM:SS"),
@@ -191,20 +181,20 @@ fn malformed_devon_island_samples_name_the_file_and_line() {
     let line = line_of(&gps, &format!("{} ", FIRST + 1));
     let row = fs::read_to_string(&gps).unwrap().lines().nth(line - 1).unwrap().to_string();
     edit(&gps, &row, &row[..row.rfind(' ').unwrap()]);
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(e.contains(&format!("gps-topocentric.txt:{line}: expected 4 fields")), "{e}");
 
     // A frame the times log does not have.
     let dir = variant("no-time");
     let times = dir.join("logs/image-times.txt");
     edit(&times, &format!("\n{} ", FIRST + 2), "\n#");
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(e.contains(&format!("image-times.txt: no row for image {}", FIRST + 2)), "{e}");
 
     // No logs at all.
     let dir = variant("no-logs");
     fs::remove_dir_all(dir.join("logs")).unwrap();
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(e.contains("logs/image-times.txt: missing: expected the image times log"), "{e}");
 
     // Frames of another size need their own intrinsics.
@@ -213,6 +203,6 @@ fn malformed_devon_island_samples_name_the_file_and_line() {
         "grey-rectified-512x384/grey-rectified-512x384-s00/grey-rectified-left-{FIRST:06}.pgm"
     ));
     image::GrayImage::new(256, 192).save_with_format(&first, ImageFormat::Pnm).unwrap();
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(e.contains("256x192 pixels: the published intrinsics are for the 512x384"), "{e}");
 }

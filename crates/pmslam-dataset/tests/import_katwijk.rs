@@ -9,12 +9,12 @@
 mod import_common;
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use image::ImageFormat;
 use import_common::{
-    assert_camera_near, clock, copy_tree, edit, err, line_of, pose_at, recipe, render, run,
-    save_frames, scratch, write,
+    Prepared, assert_camera_near, attempt, clock, edit, line_of, pose_at, prepare, run,
+    save_frames, write,
 };
 use pmslam_dataset::Dataset;
 use pmslam_dataset::import::camera::{angles_from_rotation, rotation_from_quaternion};
@@ -158,14 +158,17 @@ fn camera_toml() -> String {
 
 #[test]
 fn a_katwijk_part_imports_with_its_wheel_odometry_and_gps_and_runs() {
-    let root = scratch("katwijk");
-    let sim = render(recipe("katwijk", &camera_toml(), 10, 1.2), &root.join("sim"));
-    let src = root.join("Traverse1/Part1");
-    katwijk_sample(&sim, &src);
-    let given = root.join("loccam.toml");
-    write(&given, INTRINSICS);
+    let Prepared { root, sim, src, given } = prepare(
+        "katwijk",
+        &camera_toml(),
+        (10, 1.2),
+        "Traverse1/Part1",
+        INTRINSICS,
+        &katwijk_sample,
+    );
+    let given = given.as_path();
     let out = root.join("imported");
-    let dataset = import(ImportKind::Katwijk, &src, &out, &options(&given)).unwrap();
+    let dataset = import(ImportKind::Katwijk, &src, &out, &options(given)).unwrap();
     assert_eq!(dataset.len(), sim.len());
 
     // The camera from the published extrinsics: the one worked out above (1e-9: the same
@@ -233,26 +236,23 @@ fn a_katwijk_part_imports_with_its_wheel_odometry_and_gps_and_runs() {
 
 #[test]
 fn malformed_katwijk_parts_name_the_file_and_line() {
-    let root = scratch("katwijk-malformed");
-    let sim = render(recipe("katwijk-bad", &camera_toml(), 3, 0.2), &root.join("sim"));
-    let src = root.join("Part1");
-    katwijk_sample(&sim, &src);
-    let given = root.join("loccam.toml");
-    write(&given, INTRINSICS);
-    let variant = |name: &str| -> PathBuf {
-        let dir = root.join(name);
-        copy_tree(&src, &dir);
-        dir
-    };
-    let attempt = |dir: &Path, options: &ImportOptions| {
-        err(import(ImportKind::Katwijk, dir, &dir.with_extension("out"), options))
-    };
+    let sample = prepare(
+        "katwijk-malformed",
+        &camera_toml(),
+        (3, 0.2),
+        "Part1",
+        INTRINSICS,
+        &katwijk_sample,
+    );
+    let (src, given) = (&sample.src, &sample.given);
+    let variant = |name: &str| sample.variant(name);
+    let attempt = |dir: &Path, options: &ImportOptions| attempt(ImportKind::Katwijk, dir, options);
 
-    let no_radius = ImportOptions { wheel_radius_m: None, ..options(&given) };
-    let e = attempt(&src, &no_radius);
+    let no_radius = ImportOptions { wheel_radius_m: None, ..options(given) };
+    let e = attempt(src, &no_radius);
     assert!(e.contains("pass --wheel-radius METRES"), "{e}");
 
-    let e = attempt(&src, &ImportOptions { camera: None, ..options(&given) });
+    let e = attempt(src, &ImportOptions { camera: None, ..options(given) });
     assert!(
         e.contains("camera: fx_px, fy_px, cx_px, cy_px (or hfov_deg, vfov_deg) is not known")
             && e.contains("LocCam_calibration.mat"),
@@ -268,7 +268,7 @@ fn malformed_katwijk_parts_name_the_file_and_line() {
         &format!("{}\n{}", " 0.01 -0.02 0.02", stamp(FIRST_MS + 100)),
         &format!("{}\n{}", " 0.01 -0.02", stamp(FIRST_MS + 100)),
     );
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(e.contains(&format!("odometry.txt:{line}: expected 14 fields")), "{e}");
 
     // A GPS time without its milliseconds.
@@ -277,7 +277,7 @@ fn malformed_katwijk_parts_name_the_file_and_line() {
     let bad = stamp(FIRST_MS);
     let line = line_of(&file, &bad);
     edit(&file, &bad, &bad[..bad.len() - 4]);
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(
         e.contains(&format!("gps-utm31.txt:{line}: field 1 (time)"))
             && e.contains("is not YYYY_MM_DD_HH_MM_SS_mmm"),
@@ -289,7 +289,7 @@ fn malformed_katwijk_parts_name_the_file_and_line() {
     let file = dir.join("imu.txt");
     let text = std::fs::read_to_string(&file).unwrap().replace(" 9.81 0.001", " 0.001 9.81");
     write(&file, &text);
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(
         e.contains("imu.txt: field 4 averages") && e.contains("expected the accelerometer's z"),
         "{e}"
@@ -302,7 +302,7 @@ fn malformed_katwijk_parts_name_the_file_and_line() {
     let row = text.lines().next().unwrap();
     let fields: Vec<&str> = row.split(' ').collect();
     edit(&file, row, &format!("{} 1 5219843.0 439287.0 {}", fields[0], fields[4..].join(" ")));
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(
         e.contains("gps-utm31.txt:1: fields 3-4") && e.contains("neither latitude and longitude"),
         "{e}"

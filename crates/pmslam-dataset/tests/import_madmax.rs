@@ -8,31 +8,24 @@
 mod import_common;
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use image::ImageFormat;
 use import_common::{
-    assert_camera_near, copy_tree, edit, err, line_of, pose_at, recipe, render, run, save_frames,
-    scratch, write,
+    Prepared, assert_camera_near, attempt, edit, line_of, pose_at, prepare, run, save_frames, write,
 };
 use pmslam_dataset::Dataset;
 use pmslam_dataset::import::camera::{angles_from_rotation, rotation_from_quaternion};
+use pmslam_dataset::import::madmax::{GRANITE_IMU_CAMERA, GRANITE_IMU_IN_GT_M};
 use pmslam_dataset::import::{ImportKind, ImportOptions, import};
 use pmslam_depth::{Camera, CameraParams, Intrinsics, wrap_angle};
 
-/// granite's `T_imu_cam` of the left camera: position (m), quaternion x, y, z, w.
-const T_IMU_CAM: [f64; 7] = [
-    0.21,
-    0.045,
-    0.08,
-    0.6100826718034236,
-    -0.604081858638144,
-    0.36304919649941436,
-    -0.3620490609718678,
-];
+/// granite's `T_imu_cam` of the left camera: position (m), quaternion x, y, z, w (the
+/// importer's constant, checked against granite's file when it was written).
+const T_IMU_CAM: [f64; 7] = GRANITE_IMU_CAMERA;
 /// granite's `T_imu_B`: the IMU in the ground truth's frame (its converter adds it to each
 /// ground-truth pose), m.
-const IMU_IN_GT: [f64; 2] = [0.07, 0.0];
+const IMU_IN_GT: [f64; 3] = GRANITE_IMU_IN_GT_M;
 /// The first frame's time, nanoseconds since 1970 (October 2018).
 const FIRST_NS: u64 = 1_539_950_000_123_456_789;
 
@@ -87,15 +80,12 @@ fn options(camera: &Path) -> ImportOptions {
 
 #[test]
 fn a_madmax_sequence_imports_with_a_made_odometry_and_runs() {
-    let root = scratch("madmax");
     let camera_toml = toml::to_string(&camera()).unwrap();
-    let sim = render(recipe("madmax", &camera_toml, 10, 0.9), &root.join("sim"));
-    let src = root.join("A-0");
-    madmax_sample(&sim, &src);
-    let given = root.join("madmax-camera.toml");
-    write(&given, GIVEN);
+    let Prepared { root, sim, src, given } =
+        prepare("madmax", &camera_toml, (10, 0.9), "A-0", GIVEN, &madmax_sample);
+    let given = given.as_path();
     let out = root.join("imported");
-    let dataset = import(ImportKind::Madmax, &src, &out, &options(&given)).unwrap();
+    let dataset = import(ImportKind::Madmax, &src, &out, &options(given)).unwrap();
     assert_eq!(dataset.len(), sim.len());
 
     // granite's extrinsics: about 28.3° down, straight ahead (1e-9: the same arithmetic), and
@@ -134,7 +124,7 @@ fn a_madmax_sequence_imports_with_a_made_odometry_and_runs() {
         .hypot(odometry[last].position_m[1] - truth[last].position_m[1]);
     assert!((0.009..0.09).contains(&gap), "{gap}");
     let seeded = |seed: u64, dir: &str| {
-        let mut o = options(&given);
+        let mut o = options(given);
         o.slip.seed = seed;
         import(ImportKind::Madmax, &src, &root.join(dir), &o).unwrap().odometry().to_vec()
     };
@@ -152,36 +142,27 @@ fn a_madmax_sequence_imports_with_a_made_odometry_and_runs() {
 
 #[test]
 fn malformed_madmax_sequences_name_the_file_and_line() {
-    let root = scratch("madmax-malformed");
-    let sim = render(
-        recipe("madmax-bad", &toml::to_string(&camera()).unwrap(), 3, 0.2),
-        &root.join("sim"),
-    );
-    let src = root.join("A-0");
-    madmax_sample(&sim, &src);
-    let given = root.join("madmax-camera.toml");
-    write(&given, GIVEN);
-    let variant = |name: &str| -> PathBuf {
-        let dir = root.join(name);
-        copy_tree(&src, &dir);
-        dir
-    };
-    let attempt = |dir: &Path, options: &ImportOptions| {
-        err(import(ImportKind::Madmax, dir, &dir.with_extension("out"), options))
-    };
+    let camera_toml = toml::to_string(&camera()).unwrap();
+    let sample = prepare("madmax-malformed", &camera_toml, (3, 0.2), "A-0", GIVEN, &madmax_sample);
+    let (root, src, given) = (&sample.root, &sample.src, &sample.given);
+    let variant = |name: &str| sample.variant(name);
+    let attempt = |dir: &Path, options: &ImportOptions| attempt(ImportKind::Madmax, dir, options);
 
     // Frames of a size granite's calibration is not for, and no intrinsics given.
-    let e = attempt(&src, &ImportOptions::default());
+    let e = attempt(src, &ImportOptions::default());
     assert!(e.contains("128x96 pixels, and no calibration/camera_rect_left_info.txt"), "{e}");
     // The height is not published.
     let only_intrinsics = root.join("intrinsics.toml");
     write(&only_intrinsics, "[camera]\nfx_px = 200.0\nfy_px = 200.0\n");
-    let e = attempt(&src, &options(&only_intrinsics));
+    let e = attempt(src, &options(&only_intrinsics));
     assert!(e.contains("camera: height_m is not known: MADMAX does not publish"), "{e}");
 
     // A heading baseline that is not a length.
-    let e = attempt(&src, &ImportOptions { heading_baseline_m: f64::NAN, ..options(&given) });
-    assert!(e.contains("the heading baseline must be a positive number of metres, found NaN"), "{e}");
+    let e = attempt(src, &ImportOptions { heading_baseline_m: f64::NAN, ..options(given) });
+    assert!(
+        e.contains("the heading baseline must be a positive number of metres, found NaN"),
+        "{e}"
+    );
 
     // A ground-truth row cut short of the quaternion's z.
     let dir = variant("short-row");
@@ -190,7 +171,7 @@ fn malformed_madmax_sequences_name_the_file_and_line() {
     let row = text.lines().nth(3).unwrap();
     let cut: Vec<&str> = row.split(", ").take(12).collect();
     edit(&file, row, &cut.join(", "));
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(e.contains("gt_5DoF_gnss.csv:4: expected 13 fields"), "{e}");
 
     // A time that is not a number.
@@ -200,7 +181,7 @@ fn malformed_madmax_sequences_name_the_file_and_line() {
     let row = text.lines().nth(2).unwrap().to_string();
     let line = line_of(&file, &row);
     edit(&file, &row, &row.replacen('.', ":", 1));
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(e.contains(&format!("gt_5DoF_gnss.csv:{line}: field 1 (time, s)")), "{e}");
 
     // A frame name whose time is not nanoseconds.
@@ -208,7 +189,7 @@ fn malformed_madmax_sequences_name_the_file_and_line() {
     let frames = dir.join("img_rect_left");
     let first = frames.join(format!("img_rect_left_{FIRST_NS}.png"));
     std::fs::rename(&first, frames.join("img_rect_left_15399500001234x.png")).unwrap();
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(
         e.contains("img_rect_left_15399500001234x.png: `15399500001234x`")
             && e.contains("is not a time in nanoseconds"),
@@ -218,6 +199,6 @@ fn malformed_madmax_sequences_name_the_file_and_line() {
     // No ground truth.
     let dir = variant("no-gt");
     std::fs::remove_dir_all(dir.join("ground_truth")).unwrap();
-    let e = attempt(&dir, &options(&given));
+    let e = attempt(&dir, &options(given));
     assert!(e.contains("gt_5DoF_gnss.csv"), "{e}");
 }

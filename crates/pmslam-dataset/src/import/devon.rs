@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::camera::{CameraDraft, CameraKeys, CameraSource, finish};
-use super::draft::{Draft, ImportOptions, Poses, absolute, find_files, first_existing, frame_size};
+use super::draft::{Draft, ImportOptions, find_files, first_existing, frame_size};
 use super::error::ImportError;
 use super::text::{Sep, SourceText};
 use super::time::parse_iso8601;
@@ -172,7 +172,6 @@ pub(crate) fn read(src: &Path, options: &ImportOptions) -> Result<Draft, ImportE
             options.heading_baseline_m
         ));
     }
-    let s = &options.slip;
     let source = Source {
         dataset: Some(
             "Devon Island rover navigation dataset (Furgale, Carle, Enright, Barfoot; IJRR 2012)"
@@ -183,8 +182,8 @@ pub(crate) fn read(src: &Path, options: &ImportOptions) -> Result<Draft, ImportE
             found.len()
         )),
         odometry: Some(format!(
-            "made (the pushcart has no wheel odometry): the ground truth's steps divided by 1 - slip, slip ~ N({}, {}), heading noise ~ N(0, {} deg) per step, seed {}",
-            s.slip_mean, s.slip_sigma, s.heading_sigma_deg, s.seed
+            "made (the pushcart has no wheel odometry): {}",
+            options.slip.describe()
         )),
         ground_truth: Some(format!(
             "gps-topocentric.txt (differential GPS, topocentric east, north, elevation, m) at each image; heading made from the track: the chord between the positions {} m before and after",
@@ -194,12 +193,5 @@ pub(crate) fn read(src: &Path, options: &ImportOptions) -> Result<Draft, ImportE
         notes,
         ..Source::default()
     };
-    let frames = found.iter().map(|(_, p)| absolute(p)).collect::<Result<Vec<_>, _>>()?;
-    Ok(Draft {
-        frames,
-        odometry: Poses::Made(odometry.iter().map(Sample::to_tum).collect()),
-        ground_truth: Some(Poses::Made(truth.iter().map(Sample::to_tum).collect())),
-        camera,
-        source,
-    })
+    Draft::made(found.iter().map(|f| &f.1), &odometry, &truth, camera, source)
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use pmslam_depth::Camera;
 
 use super::error::ImportError;
-use super::track::SlipModel;
+use super::track::{Sample, SlipModel};
 use crate::manifest::{
     FRAME_LIST_FILE, FRAMES_DIR, GROUND_TRUTH_FILE, MANIFEST_FILE, ODOMETRY_FILE,
 };
@@ -123,6 +123,46 @@ pub(crate) struct Draft {
     /// Provenance (the importer's name, the source folder and the generator are filled in by
     /// [`write`]).
     pub source: Source,
+}
+
+impl Draft {
+    /// A draft of made pose tracks (one sample per frame of `frames`, in order).
+    pub(crate) fn made<'a>(
+        frames: impl IntoIterator<Item = &'a PathBuf>,
+        odometry: &[Sample],
+        truth: &[Sample],
+        camera: Camera,
+        source: Source,
+    ) -> Result<Self, ImportError> {
+        let tum = |t: &[Sample]| Poses::Made(t.iter().map(Sample::to_tum).collect());
+        Ok(Self {
+            frames: frames.into_iter().map(|p| absolute(p)).collect::<Result<Vec<_>, _>>()?,
+            odometry: tum(odometry),
+            ground_truth: Some(tum(truth)),
+            camera,
+            source,
+        })
+    }
+}
+
+/// Frames timed by their names, sorted by time; an error naming `folder` when there are none
+/// (`expected` says what was looked for) or the second of two frames of the same time.
+pub(crate) fn sorted_by_time(
+    mut frames: Vec<(f64, PathBuf)>,
+    folder: &Path,
+    expected: &str,
+) -> Result<Vec<(f64, PathBuf)>, ImportError> {
+    frames.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if frames.is_empty() {
+        return Err(ImportError::file(folder, format!("no frames: expected {expected}")));
+    }
+    if let Some(pair) = frames.windows(2).find(|p| p[1].0 <= p[0].0) {
+        return Err(ImportError::file(
+            &pair[1].1,
+            format!("the same time as {}", pair[0].1.display()),
+        ));
+    }
+    Ok(frames)
 }
 
 /// `path` made absolute (symbolic links resolved), naming it when it does not exist.

@@ -27,7 +27,7 @@ use super::camera::{
     rotation_from_quaternion,
 };
 use super::draft::{
-    Draft, ImportOptions, Poses, absolute, covered, file_name, files_in, frame_size,
+    Draft, ImportOptions, covered, file_name, files_in, frame_size, sorted_by_time,
 };
 use super::error::ImportError;
 use super::geo::{Ellipsoid, looks_like_degrees, looks_like_utm};
@@ -273,19 +273,8 @@ pub(crate) fn read(src: &Path, options: &ImportOptions) -> Result<Draft, ImportE
             None => {}
         }
     }
-    frames.sort_by(|a, b| a.0.total_cmp(&b.0));
-    if frames.is_empty() {
-        return Err(ImportError::file(
-            &loc,
-            "no left frames: expected LocCam_YYYY_MM_DD_HH_MM_SS_mmm_0.png files",
-        ));
-    }
-    if let Some(pair) = frames.windows(2).find(|p| p[1].0 <= p[0].0) {
-        return Err(ImportError::file(
-            &pair[1].1,
-            format!("the same time as {}", pair[0].1.display()),
-        ));
-    }
+    let frames =
+        sorted_by_time(frames, &loc, "left frames, LocCam_YYYY_MM_DD_HH_MM_SS_mmm_0.png files")?;
     let gps_file = SourceText::read(&src.join("gps-utm31.txt"))?;
     let (gps, conversion) = gps_track(&gps_file)?;
     let imu_file = SourceText::read(&src.join("imu.txt"))?;
@@ -351,12 +340,5 @@ pub(crate) fn read(src: &Path, options: &ImportOptions) -> Result<Draft, ImportE
         notes,
         ..Source::default()
     };
-    let files = frames.iter().map(|(_, p)| absolute(p)).collect::<Result<Vec<_>, _>>()?;
-    Ok(Draft {
-        frames: files,
-        odometry: Poses::Made(odometry.iter().map(Sample::to_tum).collect()),
-        ground_truth: Some(Poses::Made(truth.iter().map(Sample::to_tum).collect())),
-        camera,
-        source,
-    })
+    Draft::made(frames.iter().map(|f| &f.1), &odometry, &truth, camera, source)
 }

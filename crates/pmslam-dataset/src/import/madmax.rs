@@ -25,7 +25,7 @@ use super::camera::{
     CameraDraft, CameraKeys, CameraSource, angles_from_rotation, finish, rotation_from_quaternion,
 };
 use super::draft::{
-    Draft, ImportOptions, Poses, absolute, covered, file_name, files_in, first_existing, frame_size,
+    Draft, ImportOptions, covered, file_name, files_in, first_existing, frame_size, sorted_by_time,
 };
 use super::error::ImportError;
 use super::text::{Sep, SourceText};
@@ -228,19 +228,7 @@ pub(crate) fn read(src: &Path, options: &ImportOptions) -> Result<Draft, ImportE
         let t = frame_time(name).map_err(|e| ImportError::file(&path, e))?;
         frames.push((t, path));
     }
-    frames.sort_by(|a, b| a.0.total_cmp(&b.0));
-    if frames.is_empty() {
-        return Err(ImportError::file(
-            &folder,
-            "no frames: expected img_rect_left_<nanoseconds>.png files",
-        ));
-    }
-    if let Some(pair) = frames.windows(2).find(|p| p[1].0 <= p[0].0) {
-        return Err(ImportError::file(
-            &pair[1].1,
-            format!("the same time as {}", pair[0].1.display()),
-        ));
-    }
+    let frames = sorted_by_time(frames, &folder, "img_rect_left_<nanoseconds>.png files")?;
     let gt_file = SourceText::read(&src.join("ground_truth").join("gt_5DoF_gnss.csv"))?;
     let track = ground_truth(&gt_file)?;
     let times: Vec<f64> = frames.iter().map(|f| f.0).collect();
@@ -256,25 +244,17 @@ pub(crate) fn read(src: &Path, options: &ImportOptions) -> Result<Draft, ImportE
     let draft = camera_draft(src, size, given_intrinsics, &frames[0].1)?;
     let files: Vec<&CameraSource> = given.iter().collect();
     let (camera, origin) = finish(&draft, &files, size)?;
-    let s = &options.slip;
     let source = Source {
         dataset: Some("MADMAX, Morocco 2018 (Meyer et al., JFR 2021)".into()),
         frames: Some(format!("{} rectified left navigation camera frames ({}/)", frames.len(), folder.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())),
         odometry: Some(format!(
-            "made (the sequence ships no odometry): the ground truth's steps divided by 1 - slip, slip ~ N({}, {}), heading noise ~ N(0, {} deg) per step, seed {}",
-            s.slip_mean, s.slip_sigma, s.heading_sigma_deg, s.seed
+            "made (the sequence ships no odometry): {}",
+            options.slip.describe()
         )),
         ground_truth: Some("ground_truth/gt_5DoF_gnss.csv: position (the dataset's own metric frame, used as it is) and the quaternion's yaw, interpolated at the frame times (position linear, heading on the circle)".into()),
         camera: Some(origin),
         notes,
         ..Source::default()
     };
-    let files = frames.iter().map(|(_, p)| absolute(p)).collect::<Result<Vec<_>, _>>()?;
-    Ok(Draft {
-        frames: files,
-        odometry: Poses::Made(odometry.iter().map(Sample::to_tum).collect()),
-        ground_truth: Some(Poses::Made(truth.iter().map(Sample::to_tum).collect())),
-        camera,
-        source,
-    })
+    Draft::made(frames.iter().map(|f| &f.1), &odometry, &truth, camera, source)
 }

@@ -24,13 +24,13 @@
 //! ```
 
 pub mod camera;
-mod devon;
+pub mod devon;
 mod draft;
 mod error;
 mod folder;
 pub mod geo;
-mod katwijk;
-mod madmax;
+pub mod katwijk;
+pub mod madmax;
 mod text;
 pub mod time;
 pub mod track;

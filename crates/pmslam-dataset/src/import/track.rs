@@ -139,6 +139,17 @@ impl SlipModel {
         Self { seed: 1, slip_mean: 0.04, slip_sigma: 0.03, heading_sigma_deg: 0.4 };
 }
 
+impl SlipModel {
+    /// How a made odometry is made, for the manifest's `[source] odometry`.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        format!(
+            "the ground truth's steps divided by 1 - slip, slip ~ N({}, {}), heading noise ~ N(0, {} deg) per step, seed {}",
+            self.slip_mean, self.slip_sigma, self.heading_sigma_deg, self.seed
+        )
+    }
+}
+
 impl Default for SlipModel {
     fn default() -> Self {
         Self::DEFAULT

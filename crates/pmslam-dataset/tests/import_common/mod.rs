@@ -27,53 +27,19 @@ pub fn scratch(name: &str) -> PathBuf {
 /// A recipe of `frames` frames on a line (1 cm of slip-bent steps) seen by a camera with the
 /// `[camera]` keys `camera` (TOML lines), over a 24 m terrain like the circle fixture's.
 pub fn recipe(name: &str, camera: &str, frames: usize, length_m: f64) -> pmslam_sim::Recipe {
+    // The scene in inline tables (a line a section); the camera's keys as given.
     let text = format!(
         r#"
 name = "{name}"
 seed = 5
-[terrain]
-size_m = 24.0
-cell_m = 0.04
-roughness_m = 0.04
-hurst = 0.65
-largest_scale_m = 6.0
-albedo = 0.12
-albedo_variation = 0.25
-[craters]
-count = 60
-min_radius_m = 0.15
-max_radius_m = 1.5
-slope = 2.0
-depth_ratio = 0.16
-rim_ratio = 0.035
-[boulders]
-count = 500
-min_radius_m = 0.04
-max_radius_m = 0.35
-slope = 2.2
-height_ratio = 0.8
-burial_min = 0.45
-burial_max = 0.75
-irregularity = 0.6
-albedo_factor = 1.15
-path_clearance_m = 0.3
-[sun]
-azimuth_deg = 120.0
-elevation_deg = 25.0
+terrain = {{ size_m = 24.0, cell_m = 0.04, roughness_m = 0.04, hurst = 0.65, largest_scale_m = 6.0, albedo = 0.12, albedo_variation = 0.25 }}
+craters = {{ count = 60, min_radius_m = 0.15, max_radius_m = 1.5, slope = 2.0, depth_ratio = 0.16, rim_ratio = 0.035 }}
+boulders = {{ count = 500, min_radius_m = 0.04, max_radius_m = 0.35, slope = 2.2, height_ratio = 0.8, burial_min = 0.45, burial_max = 0.75, irregularity = 0.6, albedo_factor = 1.15, path_clearance_m = 0.3 }}
+sun = {{ azimuth_deg = 120.0, elevation_deg = 25.0 }}
+path = {{ kind = "line", frames = {frames}, period_s = 0.5, length_m = {length_m}, centre_x_m = -4.0, heading_deg = 20.0, slip_mean = 0.04, slip_sigma = 0.03, heading_sigma_deg = 0.4 }}
+render = {{ noise_sigma = 1.0 }}
 [camera]
 {camera}
-[path]
-kind = "line"
-frames = {frames}
-period_s = 0.5
-length_m = {length_m}
-centre_x_m = -4.0
-heading_deg = 20.0
-slip_mean = 0.04
-slip_sigma = 0.03
-heading_sigma_deg = 0.4
-[render]
-noise_sigma = 1.0
 "#
     );
     pmslam_sim::Recipe::from_toml_str(&text, name).unwrap()
@@ -167,6 +133,53 @@ pub fn edit(path: &Path, from: &str, to: &str) {
 /// The line (1-based) of `path` that starts with `prefix`.
 pub fn line_of(path: &Path, prefix: &str) -> usize {
     fs::read_to_string(path).unwrap().lines().position(|l| l.starts_with(prefix)).unwrap() + 1
+}
+
+/// A sample made for an importer's test: its scratch folder, the simulated traverse, the
+/// sample written from it, and a camera file.
+pub struct Prepared {
+    pub root: PathBuf,
+    pub sim: Dataset,
+    pub src: PathBuf,
+    pub given: PathBuf,
+}
+
+/// Renders `frames` frames over `length_m` with the camera keys `camera` into a scratch folder
+/// `name`, writes the sample with `sample` at `src` (relative to the folder), and the camera
+/// file `given` (TOML text).
+pub fn prepare(
+    name: &str,
+    camera: &str,
+    (frames, length_m): (usize, f64),
+    src: &str,
+    given: &str,
+    sample: &dyn Fn(&Dataset, &Path),
+) -> Prepared {
+    let root = scratch(name);
+    let sim = render(recipe(name, camera, frames, length_m), &root.join("sim"));
+    let src = root.join(src);
+    sample(&sim, &src);
+    let path = root.join("camera-given.toml");
+    write(&path, given);
+    Prepared { root, sim, src, given: path }
+}
+
+impl Prepared {
+    /// A copy of the sample, `name`, to break.
+    pub fn variant(&self, name: &str) -> PathBuf {
+        let dir = self.root.join(name);
+        copy_tree(&self.src, &dir);
+        dir
+    }
+}
+
+/// The error of importing `dir` as `kind` (into a folder beside it).
+pub fn attempt(
+    kind: pmslam_dataset::import::ImportKind,
+    dir: &Path,
+    options: &pmslam_dataset::import::ImportOptions,
+) -> String {
+    err(pmslam_dataset::import::import(kind, dir, &dir.with_extension("out"), options))
 }
 
 /// Asserts that two cameras agree key by key to `tol` (their derived angles are sums of
