@@ -48,7 +48,7 @@ fn loccam() -> CameraParams {
         pitch_deg,
         roll_deg,
         yaw_deg,
-        intrinsics: Intrinsics::Pinhole { fx_px: 250.0, fy_px: 250.0, cx_px: 63.2, cy_px: 48.1 },
+        intrinsics: Intrinsics::Pinhole { fx_px: 100.0, fy_px: 100.0, cx_px: 63.2, cy_px: 48.1 },
         width_px: 128,
         height_px: 96,
         mount_x_m: offset.x,
@@ -150,7 +150,7 @@ fn options(camera: &Path) -> ImportOptions {
 }
 
 /// The intrinsics as a camera file gives them (the dataset ships them as MATLAB objects).
-const INTRINSICS: &str = "[camera]\nfx_px = 250.0\nfy_px = 250.0\ncx_px = 63.2\ncy_px = 48.1\n";
+const INTRINSICS: &str = "[camera]\nfx_px = 100.0\nfy_px = 100.0\ncx_px = 63.2\ncy_px = 48.1\n";
 
 fn camera_toml() -> String {
     toml::to_string(&loccam()).unwrap()
@@ -184,6 +184,10 @@ fn a_katwijk_part_imports_with_its_wheel_odometry_and_gps_and_runs() {
         }
     }
     assert!((dataset.camera().params().pitch_deg - 17.945).abs() < 0.01);
+    // A LocCam-wide view (f = 100 px for 128 columns: 65°) 17.9° down sees the horizon, its top
+    // rows sky: the run below must still finish on such frames.
+    let horizon = dataset.camera().horizon_v();
+    assert!((1.0..40.0).contains(&horizon), "horizon at row {horizon}");
     for i in 0..sim.len() {
         assert_eq!(dataset.frame(i).unwrap().image, sim.frame(i).unwrap().image);
     }
