@@ -156,3 +156,59 @@ fn malformed_folders_name_the_file_and_line() {
     let e = attempt(&src);
     assert!(e.contains("shot-0001.png") && e.contains("not a readable frame"), "{e}");
 }
+
+#[test]
+fn a_frame_list_is_checked_line_by_line() {
+    let root = scratch("folder-frame-list");
+    let original = render(recipe("list", CAMERA, 3, 0.2), &root.join("sim"));
+    let src = root.join("sample");
+    folder_sample(&original, &src, ImageFormat::Png, "png");
+    let out = root.join("out");
+    import(ImportKind::Folder, &src, &out, &ImportOptions::default()).unwrap();
+    let manifest = out.join("dataset.toml");
+    let list = out.join("frames.txt");
+    let text = fs::read_to_string(&list).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let open_err = || Dataset::open(&out).unwrap_err().to_string();
+    let reset = || fs::write(&list, &text).unwrap();
+
+    // Relative paths read as well as absolute ones (relative to the dataset folder).
+    let relative = format!("../sample/images/shot-0000.png\n{}\n{}\n", lines[1], lines[2]);
+    fs::write(&list, relative).unwrap();
+    assert_eq!(
+        Dataset::open(&out).unwrap().frame(0).unwrap().image,
+        original.frame(0).unwrap().image
+    );
+
+    fs::write(&list, format!("{}\n\n{}\n", lines[0], lines[2])).unwrap();
+    let e = open_err();
+    assert!(e.contains("frames.txt:2: an empty line"), "{e}");
+
+    fs::write(&list, format!("{}\n{}\n", lines[0], lines[1])).unwrap();
+    let e = open_err();
+    assert!(e.contains("frames.txt: 2 rows, but the manifest has 3 frames"), "{e}");
+
+    fs::write(&list, format!("{}\n{}/missing.png\n{}\n", lines[0], root.display(), lines[2]))
+        .unwrap();
+    let e = open_err();
+    assert!(e.contains("frame 1 (") && e.contains("missing.png): missing"), "{e}");
+    reset();
+
+    let manifest_text = fs::read_to_string(&manifest).unwrap();
+    let both = manifest_text.replace("frame_list = ", "frames_dir = \"frames\"\nframe_list = ");
+    fs::write(&manifest, both).unwrap();
+    let e = open_err();
+    assert!(
+        e.contains("dataset.toml:")
+            && e.contains("frame_list: frames_dir and frame_list are exclusive"),
+        "{e}"
+    );
+    let neither: String = manifest_text
+        .lines()
+        .filter(|l| !l.starts_with("frame_list"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    fs::write(&manifest, neither).unwrap();
+    let e = open_err();
+    assert!(e.contains("frames_dir: missing: give frames_dir"), "{e}");
+}
