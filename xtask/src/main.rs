@@ -50,6 +50,12 @@ commands:
         FIXTURE/expected/, which the regression test compares with
 ";
 
+/// A command line written as one string, split at whitespace (for the subcommands' tests).
+#[cfg(test)]
+fn words(s: &str) -> Vec<String> {
+    s.split_whitespace().map(str::to_owned).collect()
+}
+
 /// The repository root (xtask lives one level below it).
 pub fn repo_root() -> PathBuf {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));

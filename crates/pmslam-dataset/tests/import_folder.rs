@@ -38,6 +38,16 @@ fn folder_sample(dataset: &Dataset, dir: &Path, format: ImageFormat, ext: &str) 
     write(&dir.join("camera.toml"), &text);
 }
 
+/// A `frames`-frame traverse written as a `folder` sample of PNGs in a scratch folder named
+/// after `name`: the rendered dataset, the sample's folder, and an output folder beside it.
+fn png_sample(name: &str, frames: usize) -> (Dataset, std::path::PathBuf, std::path::PathBuf) {
+    let root = scratch(&format!("folder-{name}"));
+    let original = render(recipe(name, CAMERA, frames, 0.2), &root.join("sim"));
+    let src = root.join("sample");
+    folder_sample(&original, &src, ImageFormat::Png, "png");
+    (original, src, root.join("out"))
+}
+
 #[test]
 fn a_fixture_written_as_a_folder_imports_back_to_the_same_trajectory() {
     let root = scratch("folder-round-trip");
@@ -72,11 +82,7 @@ fn a_fixture_written_as_a_folder_imports_back_to_the_same_trajectory() {
 
 #[test]
 fn frames_can_be_copied_and_a_dataset_is_not_overwritten_unasked() {
-    let root = scratch("folder-copy");
-    let original = render(recipe("copy", CAMERA, 4, 0.2), &root.join("sim"));
-    let src = root.join("sample");
-    folder_sample(&original, &src, ImageFormat::Png, "png");
-    let out = root.join("out");
+    let (original, src, out) = png_sample("copy", 4);
     let options = ImportOptions { copy_frames: true, ..ImportOptions::default() };
     let copied = import(ImportKind::Folder, &src, &out, &options).unwrap();
     assert!(out.join("frames/000003.png").is_file() && !out.join("frames.txt").exists());
@@ -159,11 +165,7 @@ fn malformed_folders_name_the_file_and_line() {
 
 #[test]
 fn a_frame_list_is_checked_line_by_line() {
-    let root = scratch("folder-frame-list");
-    let original = render(recipe("list", CAMERA, 3, 0.2), &root.join("sim"));
-    let src = root.join("sample");
-    folder_sample(&original, &src, ImageFormat::Png, "png");
-    let out = root.join("out");
+    let (original, src, out) = png_sample("list", 3);
     import(ImportKind::Folder, &src, &out, &ImportOptions::default()).unwrap();
     let manifest = out.join("dataset.toml");
     let list = out.join("frames.txt");
@@ -188,8 +190,11 @@ fn a_frame_list_is_checked_line_by_line() {
     let e = open_err();
     assert!(e.contains("frames.txt: 2 rows, but the manifest has 3 frames"), "{e}");
 
-    fs::write(&list, format!("{}\n{}/missing.png\n{}\n", lines[0], root.display(), lines[2]))
-        .unwrap();
+    fs::write(
+        &list,
+        format!("{}\n{}/missing.png\n{}\n", lines[0], src.parent().unwrap().display(), lines[2]),
+    )
+    .unwrap();
     let e = open_err();
     assert!(e.contains("frame 1 (") && e.contains("missing.png): missing"), "{e}");
     reset();

@@ -5,11 +5,7 @@
 //! Writes a plot-ready CSV to `$CARGO_TARGET_TMPDIR/pmslam-ekf-consistency.csv`: per step, run
 //! 0's pose error with its ±3σ, and the Monte Carlo average NEES and NIS with their 95 % bounds.
 
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    reason = "test helpers outside #[test] functions may unwrap"
-)]
+#![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
 mod common;
 

@@ -1,11 +1,7 @@
 //! The update runs on rayon's pool: its results must not depend on the number of threads nor
 //! change between reruns, bit for bit.
 
-#![allow(
-    clippy::unwrap_used,
-    clippy::expect_used,
-    reason = "test helpers outside #[test] functions may unwrap"
-)]
+#![allow(clippy::unwrap_used, reason = "test code: a failed unwrap is a failed test")]
 
 mod common;
 

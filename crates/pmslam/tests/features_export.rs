@@ -52,12 +52,19 @@ fn rows(path: &Path) -> Vec<Vec<f64>> {
     lines.map(|l| l.split(',').map(|f| f.parse().unwrap()).collect()).collect()
 }
 
+/// A scratch folder `name` holding test frame `k` as `file`: the folder, the frame, its path
+/// and the output folder to write into.
+fn one_frame(name: &str, k: u32, file: &str) -> (PathBuf, GrayImage, PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let img = frame(k);
+    let png = save(&dir, file, &img);
+    let out = dir.join("out");
+    (dir, img, png, out)
+}
+
 #[test]
 fn surf_files_hold_exactly_what_the_detector_returns() {
-    let dir = scratch("surf");
-    let img = frame(0);
-    let png = save(&dir, "a.png", &img);
-    let out = dir.join("out");
+    let (dir, img, png, out) = one_frame("surf", 0, "a.png");
     let cfg = FeaturesConfig::default();
     let written = write_features(FeatureKind::Surf, &cfg, &[png], &out, |_| {}).unwrap();
     let direct = Surf::new(cfg.surf.clone(), Kernels::detect()).unwrap().detect_and_describe(&img);
@@ -81,10 +88,7 @@ fn surf_files_hold_exactly_what_the_detector_returns() {
 
 #[test]
 fn saliency_files_hold_the_blobs_as_keypoints() {
-    let dir = scratch("sal");
-    let img = frame(1);
-    let png = save(&dir, "b.png", &img);
-    let out = dir.join("out");
+    let (dir, img, png, out) = one_frame("sal", 1, "b.png");
     let cfg = FeaturesConfig { saliency: SaliencyParams::default(), ..FeaturesConfig::default() };
     write_features(FeatureKind::Saliency, &cfg, &[png], &out, |_| {}).unwrap();
     let blobs = Saliency::new(cfg.saliency.clone()).unwrap().detect(&img);
@@ -160,23 +164,30 @@ fn pmslam(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_pmslam")).args(args).output().unwrap()
 }
 
+/// `pmslam features --detector DETECTOR --config CONFIG --quiet IMAGE --out OUT`.
+fn features_cli(detector: &str, config: &Path, image: &Path, out: &Path) -> std::process::Output {
+    let path = |p: &Path| p.to_str().unwrap().to_owned();
+    let (config, image, out) = (path(config), path(image), path(out));
+    pmslam(&[
+        "features",
+        "--detector",
+        detector,
+        "--config",
+        &config,
+        "--quiet",
+        &image,
+        "--out",
+        &out,
+    ])
+}
+
 #[test]
 fn the_command_line_reads_the_feature_sections_of_a_config() {
     let dir = scratch("cli");
     let png = save(&dir, "c.png", &frame(3));
     let photographs = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/photographs.toml");
     let out = dir.join("out");
-    let o = pmslam(&[
-        "features",
-        "--detector",
-        "saliency",
-        "--config",
-        photographs,
-        "--quiet",
-        png.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = features_cli("saliency", Path::new(photographs), &png, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // The preset "photographs" is SaliencyParams::default().
     let lib = dir.join("lib");
@@ -193,16 +204,7 @@ fn the_command_line_reads_the_feature_sections_of_a_config() {
     ] {
         std::fs::write(&bad, text).unwrap();
         let out = dir.join("never");
-        let o = pmslam(&[
-            "features",
-            "--detector",
-            "surf",
-            "--config",
-            bad.to_str().unwrap(),
-            png.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = features_cli("surf", &bad, &png, &out);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{stderr}");
         assert!(stderr.contains("bad.toml") && stderr.contains(expected), "{stderr}");

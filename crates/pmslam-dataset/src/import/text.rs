@@ -89,14 +89,9 @@ impl SourceText {
         index: usize,
         name: &str,
     ) -> Result<f64, ImportError> {
-        let field = row.fields.get(index).copied().unwrap_or("");
-        match field.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(self.error(
-                row.line,
-                format!("field {} ({name}): `{}` is not a finite number", index + 1, short(field)),
-            )),
-        }
+        self.field(row, index, name, "a finite number", |f| {
+            f.parse::<f64>().ok().filter(|v| v.is_finite())
+        })
     }
 
     /// Field `index` of `row` as a non-negative integer; `name` says what it holds.
@@ -106,11 +101,23 @@ impl SourceText {
         index: usize,
         name: &str,
     ) -> Result<u64, ImportError> {
+        self.field(row, index, name, "a whole number", |f| f.parse::<u64>().ok())
+    }
+
+    /// Field `index` of `row` read by `parse`, or an error saying it is not `what`.
+    fn field<T>(
+        &self,
+        row: &Row<'_>,
+        index: usize,
+        name: &str,
+        what: &str,
+        parse: impl FnOnce(&str) -> Option<T>,
+    ) -> Result<T, ImportError> {
         let field = row.fields.get(index).copied().unwrap_or("");
-        field.parse::<u64>().map_err(|_| {
+        parse(field).ok_or_else(|| {
             self.error(
                 row.line,
-                format!("field {} ({name}): `{}` is not a whole number", index + 1, short(field)),
+                format!("field {} ({name}): `{}` is not {what}", index + 1, short(field)),
             )
         })
     }

@@ -104,20 +104,15 @@ pub(crate) fn resolve(
             })?;
             match (kind, &section.surf, &section.saliency) {
                 (FeatureKind::Surf, surf, None) => {
-                    let (p, t) = surf
-                        .clone()
-                        .unwrap_or_default()
-                        .apply(&features.surf, &features.surf_tracker)
-                        .map_err(within)?;
-                    (tuned.surf, tuned.surf_tracker) = (p, t);
+                    let over = surf.clone().unwrap_or_default();
+                    (tuned.surf, tuned.surf_tracker) =
+                        over.apply(&features.surf, &features.surf_tracker).map_err(within)?;
                 }
-                (FeatureKind::Saliency, None, saliency) => {
-                    let (p, t) = saliency
-                        .clone()
-                        .unwrap_or_default()
-                        .apply(&features.saliency, &features.saliency_tracker)
-                        .map_err(within)?;
-                    (tuned.saliency, tuned.saliency_tracker) = (p, t);
+                (FeatureKind::Saliency, None, blobs) => {
+                    let over = blobs.clone().unwrap_or_default();
+                    let base = (&features.saliency, &features.saliency_tracker);
+                    (tuned.saliency, tuned.saliency_tracker) =
+                        over.apply(base.0, base.1).map_err(within)?;
                 }
                 (kind, _, _) => {
                     let other = if kind == FeatureKind::Surf { "saliency" } else { "surf" };

@@ -189,19 +189,36 @@ pub(super) fn hmax_row(
     (lo, hi): (usize, usize),
     out: &mut [f32],
 ) {
-    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
-    let mut i = lo;
+    let fits = hi < out.len();
     #[cfg(target_arch = "x86_64")]
-    if let Some(t) = avx2
-        && (q == 1 || q == 2)
-        && lo >= 1
-        && hi < out.len()
-    {
-        i = super::suppression_avx2::hmax_row(t, row, q, (lo, hi), out);
-    }
-    let _ = avx2;
-    for i in i..=hi {
+    let start = vector_prefix(avx2, q, lo, fits, |t| {
+        super::suppression_avx2::hmax_row(t, row, q, (lo, hi), out)
+    });
+    #[cfg(not(target_arch = "x86_64"))]
+    let start = {
+        let _ = (avx2, fits);
+        lo
+    };
+    for i in start..=hi {
         out[i] = row[(i - 1) * q].max(row[i * q]).max(row[(i + 1) * q]);
+    }
+}
+
+/// Where a row's portable loop starts: `lo`, or where the AVX2 kernel stopped when the vector
+/// scan applies (a token, `q` 1 or 2, a left neighbour, `lo >= 1`, and rows long enough,
+/// `fits`).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn vector_prefix(
+    avx2: Option<Avx2>,
+    q: usize,
+    lo: usize,
+    fits: bool,
+    kernel: impl FnOnce(Avx2) -> usize,
+) -> usize {
+    match avx2 {
+        Some(t) if (q == 1 || q == 2) && lo >= 1 && fits => kernel(t),
+        _ => lo,
     }
 }
 
@@ -229,18 +246,17 @@ impl Rows<'_> {
         out: &mut Vec<usize>,
     ) {
         let (own, q, hmax) = (self.own, self.q, self.hmax);
-        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
-        let mut i = lo;
+        let fits = hmax.iter().all(|h| hi < h.len());
         #[cfg(target_arch = "x86_64")]
-        if let Some(t) = avx2
-            && (q == 1 || q == 2)
-            && lo >= 1
-            && hmax.iter().all(|h| hi < h.len())
-        {
-            i = super::suppression_avx2::row_maxima(t, (own, q, hmax), (lo, hi), threshold, out);
-        }
-        let _ = avx2;
-        for i in i..=hi {
+        let start = vector_prefix(avx2, q, lo, fits, |t| {
+            super::suppression_avx2::row_maxima(t, (own, q, hmax), (lo, hi), threshold, out)
+        });
+        #[cfg(not(target_arch = "x86_64"))]
+        let start = {
+            let _ = (avx2, fits);
+            lo
+        };
+        for i in start..=hi {
             let v = own[i * q];
             if v > threshold
                 && v > own[(i - 1) * q]
