@@ -239,3 +239,35 @@ fn evo_reads_the_trajectory_of_an_interrupted_run() {
     assert!(text.contains("Loaded 5 stamps and poses"), "{text}");
     assert!(text.contains("Compared 5 absolute pose pairs"), "{text}");
 }
+
+#[test]
+fn only_names_a_rung_and_an_unknown_one_is_refused_naming_the_flag() {
+    let root = root("run_only");
+    tiny_dataset(&root.join("data"), 3);
+    let run = |only: &str, out: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_pmslam"))
+            .args(["run", "--quiet", "--only", only, "--dataset"])
+            .arg(root.join("data"))
+            .arg("--out")
+            .arg(root.join(out))
+            .output()
+            .unwrap()
+    };
+    let o = run("orb", "orb");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        stderr.contains(
+            "--only: unknown configuration `orb`: expected `surf`, `saliency`, `surf_bounded`"
+        ),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("reconf.order"), "{stderr}");
+    // The default ladder's bounded SURF runs on its own.
+    let o = run("surf_bounded", "bounded");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_summary(
+        &root.join("bounded"),
+        &["\"status\": \"ok\"", "\"configurations\": [\"surf_bounded\"]"],
+    );
+}
