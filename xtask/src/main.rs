@@ -45,9 +45,10 @@ commands:
         policy and each rung alone; writes target/suite/scoreboard.md and .json (ATE,
         its share of the distance, final error, α total, mean and p95, steps, the
         ladder's verdicts) and an error-against-cost SVG per fixture
-  bless FIXTURE
-        replay FIXTURE and store its trajectories and per-frame logs in
-        FIXTURE/expected/, which the regression test compares with
+  bless [FIXTURE]
+        replay FIXTURE (default: every fixture) and store its trajectories and
+        per-frame logs in FIXTURE/expected/, which the replay, the suite and the
+        regression test compare with
 ";
 
 /// A command line written as one string, split at whitespace (for the subcommands' tests).

@@ -83,8 +83,17 @@ pub fn run(args: &[String]) -> Result<()> {
 /// `cargo xtask bless FIXTURE`: replays the fixture and stores each variant's trajectory and
 /// per-frame log under `FIXTURE/expected/<variant>/`, which the regression test compares
 /// with. The only way those files change.
+/// With no fixture, every fixture of `fixtures/`.
 pub fn bless(args: &[String]) -> Result<()> {
-    replay(args, true)
+    if args.iter().any(|a| !a.starts_with("--")) {
+        return replay(args, true);
+    }
+    for fixture in crate::suite::all_fixtures()? {
+        let mut one = vec![fixture.display().to_string()];
+        one.extend(args.iter().cloned());
+        replay(&one, true)?;
+    }
+    Ok(())
 }
 
 /// The fixture's dataset (rendered if not cached), its configuration and the output folder.
@@ -323,6 +332,14 @@ fn replay(args: &[String], bless: bool) -> Result<()> {
 /// Compares each variant's outputs with the fixture's stored ones (`expected/<variant>/`,
 /// written by `cargo xtask bless`), when it has them: an error on any difference.
 fn check_expected(fixture: &Path, variants: &[Variant], out: &Path) -> Result<()> {
+    let runs: Vec<(&str, PathBuf)> = variants.iter().map(|v| (v.name, out.join(v.name))).collect();
+    check_runs(fixture, &runs)
+}
+
+/// Compares runs `(stored variant, run folder)` with `fixture/expected/<stored variant>/`,
+/// printing each verdict: an error on any difference. A fixture without expected outputs
+/// passes with a note.
+pub fn check_runs(fixture: &Path, runs: &[(&str, PathBuf)]) -> Result<()> {
     let expected = fixture.join("expected");
     if !expected.is_dir() {
         println!(
@@ -332,13 +349,13 @@ fn check_expected(fixture: &Path, variants: &[Variant], out: &Path) -> Result<()
         return Ok(());
     }
     let mut failed = 0;
-    for v in variants {
-        let diffs = replay::compare_runs(&expected.join(v.name), &out.join(v.name))?;
+    for (name, dir) in runs {
+        let diffs = replay::compare_runs(&expected.join(name), dir)?;
         if diffs.is_empty() {
-            println!("regression: {} matches {}", v.name, expected.join(v.name).display());
+            println!("regression: {} matches {}", dir.display(), expected.join(name).display());
         } else {
             failed += 1;
-            println!("regression: {} differs in {} places, first:", v.name, diffs.len());
+            println!("regression: {} differs in {} places, first:", dir.display(), diffs.len());
             for d in diffs.iter().take(8) {
                 println!("  {d}");
             }
@@ -346,8 +363,8 @@ fn check_expected(fixture: &Path, variants: &[Variant], out: &Path) -> Result<()
     }
     if failed > 0 {
         bail!(
-            "{failed} of {} variants differ from {} (if the change is intended: cargo xtask bless {})",
-            variants.len(),
+            "{failed} of {} runs differ from {} (if the change is intended: cargo xtask bless {})",
+            runs.len(),
             expected.display(),
             fixture.display()
         );

@@ -11,6 +11,10 @@
 //!   share of the distance travelled, the final error, total, mean and 95th-percentile α, and
 //!   the steps taken; per fixture, the ladder's verdicts against the fixed rungs;
 //! - `FIXTURE-cost.svg`: each variant's ATE against its total α.
+//!
+//! The variants that run the replay's configurations (`paper`, `surf`, `saliency`) are
+//! compared with the fixture's `expected/` outputs (`cargo xtask bless`); any difference
+//! makes the suite fail, after the scoreboard is written.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -52,6 +56,8 @@ struct Board {
     fixture: String,
     scores: Vec<Score>,
     verdicts: Vec<(String, bool)>,
+    /// How the runs that the replay stores differ from the fixture's expected outputs.
+    regression: Option<String>,
 }
 
 fn parse(args: &[String]) -> Result<(Vec<PathBuf>, PathBuf)> {
@@ -66,18 +72,24 @@ fn parse(args: &[String]) -> Result<(Vec<PathBuf>, PathBuf)> {
         }
     }
     if fixtures.is_empty() {
-        let dir = root.join("fixtures");
-        let entries =
-            std::fs::read_dir(&dir).with_context(|| format!("reading {}", dir.display()))?;
-        for entry in entries {
-            let path = entry.with_context(|| format!("reading {}", dir.display()))?.path();
-            if path.join("recipe.toml").is_file() {
-                fixtures.push(path);
-            }
-        }
-        fixtures.sort();
+        fixtures = all_fixtures()?;
     }
     Ok((fixtures, out))
+}
+
+/// Every folder of `fixtures/` with a `recipe.toml`, in name order.
+pub fn all_fixtures() -> Result<Vec<PathBuf>> {
+    let dir = crate::repo_root().join("fixtures");
+    let mut fixtures = Vec::new();
+    let entries = std::fs::read_dir(&dir).with_context(|| format!("reading {}", dir.display()))?;
+    for entry in entries {
+        let path = entry.with_context(|| format!("reading {}", dir.display()))?.path();
+        if path.join("recipe.toml").is_file() {
+            fixtures.push(path);
+        }
+    }
+    fixtures.sort();
+    Ok(fixtures)
 }
 
 /// `cargo xtask suite`.
@@ -107,6 +119,10 @@ pub fn run(args: &[String]) -> Result<()> {
         started.elapsed().as_secs_f64(),
         md.display()
     );
+    let regressed: Vec<&str> = boards.iter().filter_map(|b| b.regression.as_deref()).collect();
+    if !regressed.is_empty() {
+        bail!("regression:\n{}", regressed.join("\n"));
+    }
     Ok(())
 }
 
@@ -162,7 +178,16 @@ fn fixture_board(fixture: &Path, cache: &Path, paper: &Path, out: &Path) -> Resu
         });
     }
     let verdicts = verdicts(&ladder.config, &scores);
-    Ok(Board { fixture: name, scores, verdicts })
+    // The variants the replay stores run the same configurations: compare them.
+    let stored =
+        [("reconfigurable", "paper"), ("surf_only", "surf"), ("saliency_only", "saliency")];
+    let runs: Vec<(&str, PathBuf)> = stored
+        .iter()
+        .filter(|(_, v)| scores.iter().any(|s| s.variant == *v))
+        .map(|(e, v)| (*e, out.join(&name).join(v)))
+        .collect();
+    let regression = crate::replay::check_runs(fixture, &runs).err().map(|e| format!("{e:#}"));
+    Ok(Board { fixture: name, scores, verdicts, regression })
 }
 
 /// Whether a mean time `alpha` is "fast" for the engine: the confidence with the error at
