@@ -57,6 +57,18 @@ fn words(s: &str) -> Vec<String> {
     s.split_whitespace().map(str::to_owned).collect()
 }
 
+/// The SURF kernels, as `pmslam run` chooses them: all this CPU has, unless
+/// `PMSLAM_SURF_PORTABLE` (portable code only) or `PMSLAM_SURF_NO_AVX512` (AVX2 only) is set.
+/// The bits are the same either way.
+pub fn kernels_from_env() -> pmslam::features::surf::Kernels {
+    use pmslam::features::surf::{KernelChoice, Kernels};
+    let set = |name: &str| std::env::var_os(name).is_some();
+    Kernels::from_choice(KernelChoice::from_flags(
+        set("PMSLAM_SURF_PORTABLE"),
+        set("PMSLAM_SURF_NO_AVX512"),
+    ))
+}
+
 /// The repository root (xtask lives one level below it).
 pub fn repo_root() -> PathBuf {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -9,7 +9,6 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use pmslam::config::{Config, TimeSource};
 use pmslam::dataset::Dataset;
-use pmslam::features::surf::{KernelChoice, Kernels};
 use pmslam::pipeline::FrameRecord;
 use pmslam::replay::{self, PAPER_CONFIG, VARIANTS, Variant};
 use pmslam::scene::Scene;
@@ -124,11 +123,7 @@ fn setup(args: &[String], measured: bool) -> Result<Setup> {
     if measured || args.measured {
         config.metrics.time = TimeSource::Measured;
     }
-    // The SURF kernels, as `pmslam run` chooses them (the same bits either way).
-    let set = |name: &str| std::env::var_os(name).is_some();
-    let choice =
-        KernelChoice::from_flags(set("PMSLAM_SURF_PORTABLE"), set("PMSLAM_SURF_NO_AVX512"));
-    config.features.kernels = Kernels::from_choice(choice);
+    config.features.kernels = crate::kernels_from_env();
     let out = args.out.clone().unwrap_or_else(|| root.join("target/replay").join(&name));
     let layers: Vec<String> = config_files.iter().map(|p| p.display().to_string()).collect();
     println!(

@@ -21,7 +21,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use pmslam::config::Config;
-use pmslam::features::surf::{KernelChoice, Kernels};
 use pmslam::pipeline::Pipeline;
 use pmslam::replay::PAPER_CONFIG;
 use pmslam::run::{RunOptions, RunReport, run_dataset};
@@ -126,22 +125,16 @@ pub fn run(args: &[String]) -> Result<()> {
     Ok(())
 }
 
-/// The kernels `pmslam run` would choose (the same bits either way).
-fn kernels() -> Kernels {
-    let set = |name: &str| std::env::var_os(name).is_some();
-    Kernels::from_choice(KernelChoice::from_flags(
-        set("PMSLAM_SURF_PORTABLE"),
-        set("PMSLAM_SURF_NO_AVX512"),
-    ))
-}
-
 fn fixture_board(fixture: &Path, cache: &Path, paper: &Path, out: &Path) -> Result<Board> {
     let name = fixture.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     let quiet = |_: usize, _: usize| {};
     let ladder = Scene::open(fixture, &[], cache, &quiet)?;
-    let paper_scene = Scene::open(fixture, &[paper], cache, &quiet)?;
+    // The paper's policy under the fixture's own layers, as the replay reads it.
+    let layers: Vec<&Path> =
+        std::iter::once(paper).chain(ladder.config_files.iter().map(PathBuf::as_path)).collect();
+    let paper_config = Config::from_files(&layers)?;
     let mut variants: Vec<(String, Config)> =
-        vec![("ladder".into(), ladder.config.clone()), ("paper".into(), paper_scene.config)];
+        vec![("ladder".into(), ladder.config.clone()), ("paper".into(), paper_config)];
     for rung in &ladder.config.reconf.order {
         let mut c = ladder.config.clone();
         c.reconf.order = vec![rung.clone()];
@@ -149,7 +142,7 @@ fn fixture_board(fixture: &Path, cache: &Path, paper: &Path, out: &Path) -> Resu
     }
     let mut scores = Vec::new();
     for (variant, mut config) in variants {
-        config.features.kernels = kernels();
+        config.features.kernels = crate::kernels_from_env();
         let dir = out.join(&name).join(&variant);
         let mut pipeline = Pipeline::from_config(&config, &ladder.dataset)?;
         let (mut alphas, mut distance_m, mut last) = (Vec::new(), 0.0, None);

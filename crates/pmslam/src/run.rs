@@ -363,11 +363,8 @@ fn prepare(options: &RunOptions<'_>) -> crate::Result<()> {
 /// positive).
 fn frame_period(dataset: &Dataset, i: usize) -> f64 {
     let t = |k: usize| dataset.odometry().get(k).map(|p| p.timestamp_s);
-    let gap = match i {
-        0 => t(1).zip(t(0)).map(|(b, a)| b - a),
-        _ => t(i).zip(t(i - 1)).map(|(b, a)| b - a),
-    };
-    gap.unwrap_or(1.0)
+    let k = i.max(1);
+    t(k).zip(t(k - 1)).map_or(1.0, |(b, a)| b - a)
 }
 
 /// Runs `pipeline` over the frames of `dataset`, writing into the options' folder as it goes;

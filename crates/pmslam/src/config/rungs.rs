@@ -127,7 +127,8 @@ pub(crate) fn resolve(
         .collect()
 }
 
-/// The ladder `order` names: built-in rungs from `features`, the others from `rungs`.
+/// The ladder `order` names: built-in rungs from `features`, the others from `rungs`. Every
+/// rung runs `features.kernels` (the CPU kernels are the program's choice, not a rung's).
 ///
 /// # Errors
 /// The position of the first name that is neither built in nor defined, with the names
@@ -145,7 +146,14 @@ pub(crate) fn ladder(
                 .into_iter()
                 .find(|k| k.name() == name)
                 .map(|k| Rung::builtin(k, features));
-            builtin.or_else(|| rungs.iter().find(|r| &r.name == name).cloned()).ok_or_else(|| {
+            let named = || {
+                rungs.iter().find(|r| &r.name == name).map(|r| {
+                    let mut rung = r.clone();
+                    rung.features.kernels = features.kernels;
+                    rung
+                })
+            };
+            builtin.or_else(named).ok_or_else(|| {
                 let mut known = vec!["`surf`".to_string(), "`saliency`".to_string()];
                 known.extend(rungs.iter().map(|r| format!("`{}`", r.name)));
                 KeyError::new(

@@ -31,6 +31,14 @@ fn the_default_file_is_config_default() {
     bounded.surf.hessian.max_points = Some(300);
     assert_eq!(ladder[1].features, bounded);
     assert_eq!(ladder[0].features, c.features);
+    // The CPU kernels a program chooses apply to every rung, named ones too (on a CPU with
+    // vector kernels the default rung would otherwise keep the detected ones).
+    let mut portable = c.clone();
+    portable.features.kernels =
+        crate::features::surf::Kernels::from_choice(crate::features::surf::KernelChoice::Portable);
+    for rung in portable.ladder().unwrap() {
+        assert_eq!(rung.features.kernels, portable.features.kernels, "{}", rung.name);
+    }
     assert_eq!(c.fis.definition().inputs, EngineDef::paper().inputs);
     assert_eq!(
         c.metrics,
